@@ -1,0 +1,151 @@
+//! Engines: interchangeable strategies that render the same [`Scene`] with
+//! the same [`Settings`] into the same [`Image`].
+//!
+//! An engine decides how the scene distance is evaluated and how pixels are
+//! scheduled; the shapes, camera and shading are shared by all of them.
+
+mod baseline;
+
+use crate::error::{Error, Result};
+use crate::film::{Image, Pixel};
+use crate::scene::Scene;
+use crate::settings::Settings;
+use crate::stats::{Counters, Stats};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::Instant;
+
+pub use baseline::Baseline;
+
+/// The number type the march and shading run in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Precision {
+    #[default]
+    F64,
+    F32,
+}
+
+impl Precision {
+    pub const NAMES: [&'static str; 2] = ["f64", "f32"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F64 => "f64",
+            Precision::F32 => "f32",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "f64" => Some(Precision::F64),
+            "f32" => Some(Precision::F32),
+            _ => None,
+        }
+    }
+}
+
+/// What one render is asked to do.
+pub struct Job<'a> {
+    pub scene: &'a Scene,
+    pub settings: &'a Settings,
+    pub precision: Precision,
+    /// Called with the number of rows finished so far (from any thread).
+    pub progress: &'a (dyn Fn(u32) + Sync),
+}
+
+pub trait Engine: Sync {
+    /// The name `--engine` selects it by.
+    fn name(&self) -> &'static str;
+    /// One line for `--help`.
+    fn summary(&self) -> &'static str;
+    /// Renders on the current rayon thread pool.
+    fn render(&self, job: &Job) -> (Image, Counters);
+}
+
+/// Every engine, in roadmap order.
+pub fn engines() -> &'static [&'static dyn Engine] {
+    &[&Baseline]
+}
+
+pub fn by_name(name: &str) -> Result<&'static dyn Engine> {
+    engines().iter().copied().find(|e| e.name() == name).ok_or_else(|| Error::Usage {
+        message: format!(
+            "unknown engine \"{name}\" (available: {})",
+            engines().iter().map(|e| e.name()).collect::<Vec<_>>().join(", ")
+        ),
+    })
+}
+
+/// How to render, besides the scene's own settings.
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    pub engine: String,
+    pub precision: Precision,
+    /// Worker threads; `None` uses one per core.
+    pub threads: Option<usize>,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions { engine: "baseline".to_string(), precision: Precision::F64, threads: None }
+    }
+}
+
+/// A finished render.
+pub struct Render {
+    pub image: Image,
+    pub stats: Stats,
+}
+
+/// Renders `scene` with `settings` (usually `scene.settings` with
+/// command-line overrides). `progress` receives the rows finished so far.
+pub fn render(
+    scene: &Scene,
+    settings: &Settings,
+    options: &RenderOptions,
+    progress: &(dyn Fn(u32) + Sync),
+) -> Result<Render> {
+    let engine = by_name(&options.engine)?;
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = options.threads {
+        if n == 0 {
+            return Err(Error::Usage { message: "--threads must be at least 1".into() });
+        }
+        builder = builder.num_threads(n);
+    }
+    let pool = builder.build().map_err(|e| Error::Usage { message: format!("cannot start threads: {e}") })?;
+    let job = Job { scene, settings, precision: options.precision, progress };
+    let start = Instant::now();
+    let (image, counters) = pool.install(|| engine.render(&job));
+    let stats = Stats { counters, wall_time: start.elapsed(), threads: pool.current_num_threads() };
+    Ok(Render { image, stats })
+}
+
+/// Renders row by row on the current thread pool, one row per task so that
+/// idle threads steal rows (row costs differ by orders of magnitude).
+pub(crate) fn render_rows<F>(job: &Job, pixel: F) -> (Image, Counters)
+where
+    F: Fn(u32, u32, &mut Counters) -> Pixel + Sync,
+{
+    let (w, h) = (job.settings.width, job.settings.height);
+    let mut image = Image::new(w, h);
+    let done = AtomicU32::new(0);
+    let counters = image
+        .pixels
+        .par_chunks_mut(w as usize)
+        .with_max_len(1)
+        .enumerate()
+        .map(|(y, row)| {
+            let mut c = Counters::default();
+            for (x, out) in row.iter_mut().enumerate() {
+                *out = pixel(x as u32, y as u32, &mut c);
+            }
+            (job.progress)(done.fetch_add(1, Ordering::Relaxed) + 1);
+            c
+        })
+        .reduce(Counters::default, |mut a, b| {
+            a += b;
+            a
+        });
+    (image, counters)
+}

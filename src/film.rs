@@ -1,0 +1,56 @@
+//! The image a render produces: linear RGB plus the AOV layers.
+
+/// Everything recorded for one pixel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pixel {
+    /// Linear radiance, the mean over the pixel's samples.
+    pub rgb: [f32; 3],
+    /// Distance along the centre ray to its first hit; +inf on a miss.
+    pub depth: f32,
+    /// World-space unit normal at the centre ray's hit (facing the ray);
+    /// zero on a miss.
+    pub normal: [f32; 3],
+    /// Index in `objects` of the object the centre ray hit; −1 on a miss.
+    pub object_id: f32,
+    /// March steps of every ray traced for this pixel (camera, shadow and
+    /// reflection rays of all samples).
+    pub steps: f32,
+}
+
+impl Pixel {
+    pub const MISS_ID: f32 = -1.0;
+}
+
+impl Default for Pixel {
+    fn default() -> Self {
+        Pixel { rgb: [0.0; 3], depth: f32::INFINITY, normal: [0.0; 3], object_id: Pixel::MISS_ID, steps: 0.0 }
+    }
+}
+
+/// A rendered image, row 0 at the top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    pub width: u32,
+    pub height: u32,
+    pub pixels: Vec<Pixel>,
+}
+
+impl Image {
+    pub fn new(width: u32, height: u32) -> Image {
+        Image { width, height, pixels: vec![Pixel::default(); width as usize * height as usize] }
+    }
+
+    pub fn pixel(&self, x: u32, y: u32) -> &Pixel {
+        &self.pixels[y as usize * self.width as usize + x as usize]
+    }
+
+    /// The image after the tone map, as 8-bit sRGB, row-major RGB.
+    pub fn to_srgb8(&self, exposure: f64) -> Vec<u8> {
+        self.pixels.iter().flat_map(|p| p.rgb.map(|c| crate::shading::tone_map(c, exposure))).collect()
+    }
+
+    /// One channel as a plane, for the EXR writer.
+    pub fn plane(&self, channel: impl Fn(&Pixel) -> f32) -> Vec<f32> {
+        self.pixels.iter().map(channel).collect()
+    }
+}

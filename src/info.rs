@@ -1,0 +1,87 @@
+//! `sphere info`: what a scene contains, in words.
+
+use crate::scene::Scene;
+use crate::sdf::KINDS;
+use crate::settings::Shadows;
+use glam::DVec3;
+use std::fmt::Write;
+
+/// A multi-line description of the scene: objects by kind, lights, bounds
+/// and the features it uses.
+pub fn describe(scene: &Scene) -> String {
+    let mut out = String::new();
+    let s = &scene.settings;
+    let mut counts = [0usize; KINDS.len()];
+    for o in &scene.objects {
+        counts[o.shape.kind_index()] += 1;
+    }
+    let _ = writeln!(out, "objects: {}", scene.objects.len());
+    for (kind, n) in KINDS.iter().zip(counts) {
+        if n > 0 {
+            let _ = writeln!(out, "  {kind}: {n}");
+        }
+    }
+    let _ = writeln!(out, "lights: {}", scene.lights.len());
+    for l in &scene.lights {
+        let _ = writeln!(out, "  point light at {} emission {}", v(l.position), v(l.emission));
+    }
+    let c = &scene.camera;
+    let _ = writeln!(out, "camera: at {} rotation {} fov {}°", v(c.position), v(c.rotation), c.fov);
+
+    let mut lo = DVec3::splat(f64::INFINITY);
+    let mut hi = DVec3::splat(f64::NEG_INFINITY);
+    for o in &scene.objects {
+        if let Some(r) = o.shape.bounding_radius() {
+            lo = lo.min(o.position - r);
+            hi = hi.max(o.position + r);
+        }
+    }
+    let planes = counts[1];
+    if lo.x.is_finite() {
+        let _ = write!(out, "bounds of the bounded objects: {} to {}", v(lo), v(hi));
+        let _ =
+            writeln!(out, "{}", if planes > 0 { format!(" (plus {planes} unbounded planes)") } else { String::new() });
+    } else if planes > 0 {
+        let _ = writeln!(out, "bounds: only unbounded planes");
+    }
+
+    let mut features = Vec::new();
+    let reflective = scene.objects.iter().filter(|o| o.material.reflection > 0.0).count();
+    if reflective > 0 {
+        features.push(format!("reflections ({reflective} objects, depth {})", s.max_depth));
+    }
+    features.push(match s.shadows {
+        Shadows::None => "no shadows".to_string(),
+        Shadows::Hard => "hard shadows".to_string(),
+        Shadows::Soft { k } => format!("soft shadows (k = {k})"),
+    });
+    let rotated = scene.objects.iter().filter(|o| o.rotation != DVec3::ZERO).count();
+    if rotated > 0 {
+        features.push(format!("rotated objects: {rotated}"));
+    }
+    if counts[7] > 0 {
+        features.push("fractal distance estimator (mandelbulb)".to_string());
+    }
+    if s.spp > 1 {
+        features.push(format!("supersampling {0}x{0}", s.spp));
+    }
+    let _ = writeln!(out, "features: {}", features.join(", "));
+    let _ = writeln!(
+        out,
+        "render: {}x{}, spp {}x{}, falloff {}, rotation convention {}, epsilon {}, max distance {}, max steps {}",
+        s.width,
+        s.height,
+        s.spp,
+        s.spp,
+        s.falloff.name(),
+        s.rotation_convention.name(),
+        s.epsilon,
+        s.max_distance,
+        s.max_steps
+    );
+    out
+}
+
+fn v(p: DVec3) -> String {
+    format!("({}, {}, {})", p.x, p.y, p.z)
+}

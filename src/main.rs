@@ -1,0 +1,233 @@
+//! The `sphere` command line: a thin layer over the library.
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use sphere::engine::{self, Precision, RenderOptions};
+use sphere::rotation::RotationConvention;
+use sphere::settings::{self, Shadows, limits};
+use sphere::{Error, Scene, Settings, output};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+#[derive(Parser)]
+#[command(name = "sphere", version, about = "A fast, accurate sphere tracer for signed-distance scenes")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene to a PNG, EXR or PPM image.
+    Render(Box<RenderArgs>),
+    /// Describe what a scene contains.
+    Info {
+        /// The scene file (JSON).
+        scene: PathBuf,
+    },
+}
+
+#[derive(clap::Args)]
+#[command(after_help = engine_help())]
+struct RenderArgs {
+    /// The scene file (JSON).
+    scene: PathBuf,
+    /// Output image; the format follows the extension (.png, .exr, .ppm).
+    /// Default: the scene's file name with .png, in the current directory.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Image size as WIDTHxHEIGHT (overrides the scene's render block).
+    #[arg(long, value_name = "WxH")]
+    size: Option<String>,
+    /// Samples per pixel per axis: N gives N×N stratified samples.
+    #[arg(long, value_name = "N")]
+    spp: Option<u32>,
+    /// Engine to render with (see the list below).
+    #[arg(long, default_value = "baseline")]
+    engine: String,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Number type of the march and the shading.
+    #[arg(long, default_value = "f64", value_parser = Precision::NAMES)]
+    precision: String,
+    /// Print render statistics.
+    #[arg(long)]
+    stats: bool,
+    /// Rotation convention: "course" (default) or "sphere" (the C++ SPHERE tracer's).
+    #[arg(long, value_parser = RotationConvention::NAMES)]
+    rotation_convention: Option<String>,
+    /// Shadows: none, hard or soft.
+    #[arg(long, value_parser = ["none", "hard", "soft"])]
+    shadows: Option<String>,
+    /// Penumbra factor k of soft shadows.
+    #[arg(long)]
+    soft_k: Option<f64>,
+    /// Maximum number of reflection bounces.
+    #[arg(long)]
+    max_depth: Option<u32>,
+    /// Maximum march steps per ray.
+    #[arg(long)]
+    max_steps: Option<u32>,
+    /// Hit epsilon.
+    #[arg(long)]
+    epsilon: Option<f64>,
+    /// Exposure applied before the tone map of PNG and PPM output.
+    #[arg(long)]
+    exposure: Option<f64>,
+}
+
+fn engine_help() -> String {
+    let mut s = String::from("Engines:\n");
+    for e in engine::engines() {
+        s.push_str(&format!("  {:<12} {}\n", e.name(), e.summary()));
+    }
+    s
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render(args) => render(*args),
+        Command::Info { scene } => Scene::load(&scene).map(|s| print!("{}", sphere::info::describe(&s))),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            // Bad input (the scene, a flag) exits 2; a failure to read or
+            // write a file exits 1.
+            ExitCode::from(if matches!(e, Error::Io { .. }) { 1 } else { 2 })
+        }
+    }
+}
+
+fn usage(message: String) -> Error {
+    Error::Usage { message }
+}
+
+fn render(args: RenderArgs) -> Result<(), Error> {
+    let out = args.output.clone().unwrap_or_else(|| default_output(&args.scene));
+    output::Format::from_path(&out)?;
+    engine::by_name(&args.engine)?;
+    let scene = Scene::load(&args.scene)?;
+    let settings = apply_overrides(scene.settings.clone(), &args)?;
+    let options = RenderOptions {
+        engine: args.engine.clone(),
+        precision: Precision::from_name(&args.precision).expect("clap checked the name"),
+        threads: args.threads,
+    };
+
+    let rows = AtomicU32::new(0);
+    let record = |r: u32| {
+        rows.fetch_max(r, Ordering::Relaxed);
+    };
+    let render = std::thread::scope(|s| {
+        let worker = s.spawn(|| engine::render(&scene, &settings, &options, &record));
+        show_progress(&worker, &rows, settings.height);
+        worker.join().expect("the render thread panicked")
+    })?;
+
+    output::write_image(&out, &render.image, settings.exposure)?;
+    if args.stats {
+        println!("engine: {} ({})", options.engine, options.precision.name());
+        println!("image: {}x{}, spp {}x{}", settings.width, settings.height, settings.spp, settings.spp);
+        println!("{}", render.stats.report(settings.width as u64 * settings.height as u64));
+    }
+    eprintln!("wrote {} ({:.3} s)", out.display(), render.stats.wall_time.as_secs_f64());
+    Ok(())
+}
+
+/// A progress bar on stderr once a render has taken more than a moment, and
+/// only when stderr is a terminal.
+fn show_progress<T>(worker: &std::thread::ScopedJoinHandle<T>, rows: &AtomicU32, total: u32) {
+    let start = Instant::now();
+    let mut bar: Option<ProgressBar> = None;
+    while !worker.is_finished() {
+        std::thread::sleep(Duration::from_millis(50));
+        if bar.is_none() && start.elapsed() > Duration::from_millis(500) && std::io::stderr().is_terminal() {
+            let b = ProgressBar::new(total as u64);
+            b.set_style(
+                ProgressStyle::with_template("{bar:40} {pos}/{len} rows, {elapsed} elapsed, eta {eta}")
+                    .expect("the template is valid"),
+            );
+            bar = Some(b);
+        }
+        if let Some(b) = &bar {
+            b.set_position(rows.load(Ordering::Relaxed) as u64);
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+}
+
+fn default_output(scene: &Path) -> PathBuf {
+    let stem = scene.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "render".into());
+    PathBuf::from(format!("{stem}.png"))
+}
+
+fn apply_overrides(mut s: Settings, a: &RenderArgs) -> Result<Settings, Error> {
+    if let Some(size) = &a.size {
+        let (w, h) = size
+            .split_once(['x', 'X'])
+            .and_then(|(w, h)| Some((w.trim().parse::<u64>().ok()?, h.trim().parse::<u64>().ok()?)))
+            .ok_or_else(|| usage(format!("--size: expected WIDTHxHEIGHT such as 1000x500, got \"{size}\"")))?;
+        settings::check_resolution(w, h).map_err(|why| usage(format!("--size: {why}")))?;
+        s.width = w as u32;
+        s.height = h as u32;
+    }
+    if let Some(n) = a.spp {
+        if n == 0 || n > limits::MAX_SPP {
+            return Err(usage(format!("--spp: must be in 1..={}, got {n}", limits::MAX_SPP)));
+        }
+        s.spp = n;
+    }
+    if let Some(name) = &a.rotation_convention {
+        s.rotation_convention = RotationConvention::from_name(name).expect("clap checked the name");
+    }
+    if let Some(name) = &a.shadows {
+        s.shadows = match name.as_str() {
+            "none" => Shadows::None,
+            "hard" => Shadows::Hard,
+            _ => Shadows::Soft { k: sphere::settings::DEFAULT_SOFT_K },
+        };
+    }
+    if let Some(k) = a.soft_k {
+        if !(k.is_finite() && k > 0.0) {
+            return Err(usage(format!("--soft-k: must be > 0, got {k}")));
+        }
+        match &mut s.shadows {
+            Shadows::Soft { k: old } => *old = k,
+            _ => return Err(usage("--soft-k only applies with soft shadows (--shadows soft)".into())),
+        }
+    }
+    if let Some(d) = a.max_depth {
+        if d > limits::MAX_DEPTH {
+            return Err(usage(format!("--max-depth: must be at most {}, got {d}", limits::MAX_DEPTH)));
+        }
+        s.max_depth = d;
+    }
+    if let Some(n) = a.max_steps {
+        if n == 0 || n > limits::MAX_STEPS {
+            return Err(usage(format!("--max-steps: must be in 1..={}, got {n}", limits::MAX_STEPS)));
+        }
+        s.max_steps = n;
+    }
+    if let Some(e) = a.epsilon {
+        if !(e.is_finite() && e > 0.0 && e < 1.0) {
+            return Err(usage(format!("--epsilon: must be in (0, 1), got {e}")));
+        }
+        s.epsilon = e;
+    }
+    if let Some(e) = a.exposure {
+        if !(e.is_finite() && e > 0.0) {
+            return Err(usage(format!("--exposure: must be > 0, got {e}")));
+        }
+        s.exposure = e;
+    }
+    Ok(s)
+}

@@ -1,0 +1,452 @@
+//! The scene loader: JSON in, a validated [`Scene`] out, or an error that
+//! names the JSON path of the offending value.
+//!
+//! The document is walked by hand rather than through serde derives so that
+//! every message can say exactly where the problem is
+//! (`objects[3].params.radius: must be > 0, got -1`).
+
+use super::{CameraSpec, Material, Object, PointLight, Scene};
+use crate::error::{Error, Result};
+use crate::rotation::RotationConvention;
+use crate::sdf::{BoxFrame, Cone, Cuboid, KINDS, Mandelbulb, Octahedron, Plane, Shape, Sphere, Torus};
+use crate::settings::{self, DEFAULT_SOFT_K, Falloff, Settings, Shadows, limits};
+use glam::DVec3;
+use serde_json::Value;
+
+pub(super) fn parse_scene(text: &str, file: &str) -> Result<Scene> {
+    let value: Value = serde_json::from_str(text).map_err(|e| Error::Json {
+        file: file.to_string(),
+        line: e.line(),
+        column: e.column(),
+        message: strip_position(&e.to_string()),
+    })?;
+    let root = Node { value: &value, path: String::new(), file };
+    root.allow_only(&["camera", "pointlight", "pointlights", "objects", "render"])?;
+
+    let camera = camera(&root.required("camera")?)?;
+    let lights = lights(&root)?;
+    let objects = root.required("objects")?.array()?.iter().map(object).collect::<Result<Vec<_>>>()?;
+    let settings = match root.get("render") {
+        Some(node) => render_settings(&node)?,
+        None => Settings::default(),
+    };
+    Ok(Scene { camera, lights, objects, settings })
+}
+
+/// serde_json appends " at line L column C"; we print the position first.
+fn strip_position(message: &str) -> String {
+    match message.rfind(" at line ") {
+        Some(i) => message[..i].to_string(),
+        None => message.to_string(),
+    }
+}
+
+fn camera(node: &Node) -> Result<CameraSpec> {
+    node.allow_only(&["fov", "position", "rotation"])?;
+    let fov_node = node.required("fov")?;
+    let fov = fov_node.number()?;
+    if !(fov > 0.0 && fov < 180.0) {
+        return Err(fov_node.error(format!("must be between 0 and 180 degrees (exclusive), got {fov}")));
+    }
+    Ok(CameraSpec {
+        fov,
+        position: node.required("position")?.vec3()?,
+        rotation: node.optional_vec3("rotation", DVec3::ZERO)?,
+    })
+}
+
+fn lights(root: &Node) -> Result<Vec<PointLight>> {
+    match (root.get("pointlight"), root.get("pointlights")) {
+        (Some(_), Some(_)) => Err(root.error("give either `pointlight` or `pointlights`, not both")),
+        (Some(one), None) => Ok(vec![light(&one)?]),
+        (None, Some(many)) => many.array()?.iter().map(light).collect(),
+        (None, None) => Err(root.error(
+            "missing light: add `pointlight` {position, emission} or `pointlights` [...] (an empty list is allowed)",
+        )),
+    }
+}
+
+fn light(node: &Node) -> Result<PointLight> {
+    node.allow_only(&["position", "emission"])?;
+    let emission_node = node.required("emission")?;
+    let emission = emission_node.vec3()?;
+    if emission.min_element() < 0.0 {
+        return Err(emission_node.error(format!("must not be negative, got {}", show(emission))));
+    }
+    Ok(PointLight { position: node.required("position")?.vec3()?, emission })
+}
+
+fn object(node: &Node) -> Result<Object> {
+    node.allow_only(&["kind", "position", "rotation", "reflection", "shininess", "color", "params"])?;
+    let kind_node = node.required("kind")?;
+    let kind = kind_node.string()?;
+    let shape = match kind {
+        "mandelbulb" => match node.get("params") {
+            Some(p) => mandelbulb(&p)?,
+            None => Shape::Mandelbulb(Mandelbulb::default()),
+        },
+        _ if KINDS.contains(&kind) => shape(kind, &node.required("params")?)?,
+        _ => {
+            return Err(kind_node.error(format!("unknown kind \"{kind}\" (expected one of: {})", KINDS.join(", "))));
+        }
+    };
+
+    let color_node = node.get("color");
+    let color = match &color_node {
+        Some(c) => c.vec3()?,
+        None => DVec3::splat(0.8),
+    };
+    if let Some(c) = color_node
+        && (color.min_element() < 0.0 || color.max_element() > 1.0)
+    {
+        return Err(c.error(format!("each component must be in 0..=1 (linear RGB), got {}", show(color))));
+    }
+    let reflection = node.optional_number("reflection", 0.0)?;
+    if !(0.0..=1.0).contains(&reflection) {
+        return Err(node.required("reflection")?.error(format!("must be in 0..=1, got {reflection}")));
+    }
+    let shininess = node.optional_number("shininess", 15.0)?;
+    if shininess < 0.0 {
+        return Err(node.required("shininess")?.error(format!("must be >= 0, got {shininess}")));
+    }
+    Ok(Object {
+        shape,
+        position: node.required("position")?.vec3()?,
+        rotation: node.optional_vec3("rotation", DVec3::ZERO)?,
+        material: Material { color, reflection, shininess },
+    })
+}
+
+fn shape(kind: &str, p: &Node) -> Result<Shape> {
+    Ok(match kind {
+        "sphere" => {
+            p.allow_only(&["radius"])?;
+            Shape::Sphere(Sphere { radius: p.required("radius")?.positive()? })
+        }
+        "plane" => {
+            p.allow_only(&["normal", "displacement"])?;
+            let normal_node = p.required("normal")?;
+            let normal = normal_node.vec3()?;
+            let length = normal.length();
+            if length <= 1e-12 {
+                return Err(normal_node.error("must not be the zero vector"));
+            }
+            let displacement = p.required("displacement")?.number()?;
+            Shape::Plane(Plane { normal: normal / length, displacement })
+        }
+        "box" => {
+            p.allow_only(&["extents"])?;
+            Shape::Box(Cuboid { half_extents: p.required("extents")?.positive_vec3()? })
+        }
+        "torus" => {
+            p.allow_only(&["r1", "r2"])?;
+            Shape::Torus(Torus {
+                ring_radius: p.required("r1")?.positive()?,
+                tube_radius: p.required("r2")?.positive()?,
+            })
+        }
+        "cone" => cone(p)?,
+        "octahedron" => {
+            p.allow_only(&["s"])?;
+            Shape::Octahedron(Octahedron { size: p.required("s")?.positive()? })
+        }
+        "boxframe" => {
+            p.allow_only(&["extents", "thickness"])?;
+            let half_extents = p.required("extents")?.positive_vec3()?;
+            let thickness_node = p.required("thickness")?;
+            let thickness = thickness_node.positive()?;
+            let limit = 2.0 * half_extents.min_element();
+            if thickness > limit {
+                return Err(thickness_node
+                    .error(format!("must be at most the smallest side 2*min(extents) = {limit}, got {thickness}")));
+            }
+            Shape::BoxFrame(BoxFrame { half_extents, thickness })
+        }
+        other => unreachable!("kind {other} is checked by the caller"),
+    })
+}
+
+/// `[r_bottom, r_top, half_height]` as in the course files, or the same as
+/// named fields.
+fn cone(p: &Node) -> Result<Shape> {
+    let (rb, rt, h) = if p.value.is_array() {
+        let items = p.array()?;
+        if items.len() != 3 {
+            return Err(p.error(format!("must be [r_bottom, r_top, half_height], got {} numbers", items.len())));
+        }
+        (items[0].non_negative()?, items[1].non_negative()?, items[2].positive()?)
+    } else {
+        p.allow_only(&["r_bottom", "r_top", "half_height"])?;
+        (
+            p.required("r_bottom")?.non_negative()?,
+            p.required("r_top")?.non_negative()?,
+            p.required("half_height")?.positive()?,
+        )
+    };
+    if rb == 0.0 && rt == 0.0 {
+        return Err(p.error("r_bottom and r_top must not both be 0"));
+    }
+    Ok(Shape::Cone(Cone { bottom_radius: rb, top_radius: rt, half_height: h }))
+}
+
+fn mandelbulb(p: &Node) -> Result<Shape> {
+    p.allow_only(&["power", "iterations", "bailout"])?;
+    let power = p.optional_number("power", Mandelbulb::DEFAULT_POWER)?;
+    if !(2.0..=32.0).contains(&power) {
+        return Err(p.required("power")?.error(format!("must be in 2..=32, got {power}")));
+    }
+    let iterations = match p.get("iterations") {
+        Some(n) => n.integer(1, 1000)? as u32,
+        None => Mandelbulb::DEFAULT_ITERATIONS,
+    };
+    let bailout = p.optional_number("bailout", Mandelbulb::DEFAULT_BAILOUT)?;
+    if !(2.0..=1e6).contains(&bailout) {
+        return Err(p.required("bailout")?.error(format!("must be in 2..=1e6, got {bailout}")));
+    }
+    Ok(Shape::Mandelbulb(Mandelbulb { power, iterations, bailout }))
+}
+
+fn render_settings(node: &Node) -> Result<Settings> {
+    node.allow_only(&[
+        "width",
+        "height",
+        "spp",
+        "max_depth",
+        "shadows",
+        "soft_k",
+        "falloff",
+        "ambient",
+        "specular",
+        "background",
+        "exposure",
+        "epsilon",
+        "max_distance",
+        "max_steps",
+        "rotation_convention",
+    ])?;
+    let mut s = Settings::default();
+    let int = |key: &str, lo: u64, hi: u64, default: u32| -> Result<u32> {
+        Ok(match node.get(key) {
+            Some(n) => n.integer(lo, hi)? as u32,
+            None => default,
+        })
+    };
+    s.width = int("width", 1, limits::MAX_SIDE as u64, s.width)?;
+    s.height = int("height", 1, limits::MAX_SIDE as u64, s.height)?;
+    if let Err(why) = settings::check_resolution(s.width as u64, s.height as u64) {
+        return Err(node.error(why));
+    }
+    s.spp = int("spp", 1, limits::MAX_SPP as u64, s.spp)?;
+    s.max_depth = int("max_depth", 0, limits::MAX_DEPTH as u64, s.max_depth)?;
+    s.max_steps = int("max_steps", 1, limits::MAX_STEPS as u64, s.max_steps)?;
+
+    let soft_k = match node.get("soft_k") {
+        Some(k) => Some(k.positive()?),
+        None => None,
+    };
+    if let Some(n) = node.get("shadows") {
+        s.shadows = match n.string()? {
+            "none" => Shadows::None,
+            "hard" => Shadows::Hard,
+            "soft" => Shadows::Soft { k: soft_k.unwrap_or(DEFAULT_SOFT_K) },
+            other => return Err(n.error(format!("unknown shadows \"{other}\" (expected none, hard or soft)"))),
+        };
+    }
+    if soft_k.is_some() && !matches!(s.shadows, Shadows::Soft { .. }) {
+        return Err(node.required("soft_k")?.error("only applies with \"shadows\": \"soft\""));
+    }
+    if let Some(n) = node.get("falloff") {
+        let name = n.string()?;
+        s.falloff = Falloff::from_name(name).ok_or_else(|| {
+            n.error(format!("unknown falloff \"{name}\" (expected one of: {})", Falloff::NAMES.join(", ")))
+        })?;
+    }
+    if let Some(n) = node.get("rotation_convention") {
+        let name = n.string()?;
+        s.rotation_convention = RotationConvention::from_name(name).ok_or_else(|| {
+            n.error(format!(
+                "unknown rotation convention \"{name}\" (expected one of: {})",
+                RotationConvention::NAMES.join(", ")
+            ))
+        })?;
+    }
+    if let Some(n) = node.get("ambient") {
+        s.ambient = n.non_negative()?;
+    }
+    if let Some(n) = node.get("specular") {
+        s.specular = n.non_negative()?;
+    }
+    if let Some(n) = node.get("background") {
+        let b = n.vec3()?;
+        if b.min_element() < 0.0 {
+            return Err(n.error(format!("must not be negative, got {}", show(b))));
+        }
+        s.background = b.to_array();
+    }
+    if let Some(n) = node.get("exposure") {
+        s.exposure = n.positive()?;
+    }
+    if let Some(n) = node.get("epsilon") {
+        s.epsilon = n.positive()?;
+        if s.epsilon >= 1.0 {
+            return Err(n.error(format!("must be < 1, got {}", s.epsilon)));
+        }
+    }
+    if let Some(n) = node.get("max_distance") {
+        s.max_distance = n.positive()?;
+    }
+    Ok(s)
+}
+
+fn show(v: DVec3) -> String {
+    format!("[{}, {}, {}]", v.x, v.y, v.z)
+}
+
+/// A value in the document and its JSON path.
+struct Node<'a> {
+    value: &'a Value,
+    path: String,
+    file: &'a str,
+}
+
+impl<'a> Node<'a> {
+    fn error(&self, message: impl Into<String>) -> Error {
+        Error::invalid(self.file, &self.path, message)
+    }
+
+    fn child(&self, key: &str, value: &'a Value) -> Node<'a> {
+        let path = if self.path.is_empty() { key.to_string() } else { format!("{}.{key}", self.path) };
+        Node { value, path, file: self.file }
+    }
+
+    fn object(&self) -> Result<&'a serde_json::Map<String, Value>> {
+        self.value.as_object().ok_or_else(|| self.error(format!("must be an object, got {}", type_name(self.value))))
+    }
+
+    fn get(&self, key: &str) -> Option<Node<'a>> {
+        let v = self.value.as_object()?.get(key)?;
+        Some(self.child(key, v))
+    }
+
+    fn required(&self, key: &str) -> Result<Node<'a>> {
+        let map = self.object()?;
+        match map.get(key) {
+            Some(v) => Ok(self.child(key, v)),
+            None => Err(self.child(key, &Value::Null).error("missing required field")),
+        }
+    }
+
+    /// Rejects fields the format does not know: a typo should not silently
+    /// fall back to a default.
+    fn allow_only(&self, known: &[&str]) -> Result<()> {
+        for key in self.object()?.keys() {
+            if !known.contains(&key.as_str()) {
+                return Err(self
+                    .child(key, &Value::Null)
+                    .error(format!("unknown field (expected one of: {})", known.join(", "))));
+            }
+        }
+        Ok(())
+    }
+
+    fn array(&self) -> Result<Vec<Node<'a>>> {
+        let items = self
+            .value
+            .as_array()
+            .ok_or_else(|| self.error(format!("must be an array, got {}", type_name(self.value))))?;
+        Ok(items
+            .iter()
+            .enumerate()
+            .map(|(i, v)| Node { value: v, path: format!("{}[{i}]", self.path), file: self.file })
+            .collect())
+    }
+
+    fn string(&self) -> Result<&'a str> {
+        self.value.as_str().ok_or_else(|| self.error(format!("must be a string, got {}", type_name(self.value))))
+    }
+
+    fn number(&self) -> Result<f64> {
+        let v = self
+            .value
+            .as_f64()
+            .ok_or_else(|| self.error(format!("must be a number, got {}", type_name(self.value))))?;
+        if !v.is_finite() {
+            return Err(self.error(format!("must be finite, got {v}")));
+        }
+        Ok(v)
+    }
+
+    fn positive(&self) -> Result<f64> {
+        let v = self.number()?;
+        if v > 0.0 { Ok(v) } else { Err(self.error(format!("must be > 0, got {v}"))) }
+    }
+
+    fn non_negative(&self) -> Result<f64> {
+        let v = self.number()?;
+        if v >= 0.0 { Ok(v) } else { Err(self.error(format!("must be >= 0, got {v}"))) }
+    }
+
+    fn integer(&self, lo: u64, hi: u64) -> Result<u64> {
+        let v = self.number()?;
+        if v.fract() != 0.0 {
+            return Err(self.error(format!("must be a whole number, got {v}")));
+        }
+        if v < lo as f64 || v > hi as f64 {
+            return Err(self.error(format!("must be in {lo}..={hi}, got {v}")));
+        }
+        Ok(v as u64)
+    }
+
+    /// `{"x":..,"y":..,"z":..}` or `[x, y, z]`.
+    fn vec3(&self) -> Result<DVec3> {
+        if self.value.is_array() {
+            let items = self.array()?;
+            if items.len() != 3 {
+                return Err(self.error(format!("must have 3 components, got {}", items.len())));
+            }
+            return Ok(DVec3::new(items[0].number()?, items[1].number()?, items[2].number()?));
+        }
+        if !self.value.is_object() {
+            return Err(self.error(format!(
+                "must be a vector {{\"x\":..,\"y\":..,\"z\":..}} or [x, y, z], got {}",
+                type_name(self.value)
+            )));
+        }
+        self.allow_only(&["x", "y", "z"])?;
+        Ok(DVec3::new(self.required("x")?.number()?, self.required("y")?.number()?, self.required("z")?.number()?))
+    }
+
+    fn positive_vec3(&self) -> Result<DVec3> {
+        let v = self.vec3()?;
+        if v.min_element() > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.error(format!("each component must be > 0, got {}", show(v))))
+        }
+    }
+
+    fn optional_number(&self, key: &str, default: f64) -> Result<f64> {
+        match self.get(key) {
+            Some(n) => n.number(),
+            None => Ok(default),
+        }
+    }
+
+    fn optional_vec3(&self, key: &str, default: DVec3) -> Result<DVec3> {
+        match self.get(key) {
+            Some(n) => n.vec3(),
+            None => Ok(default),
+        }
+    }
+}
+
+fn type_name(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}

@@ -1,0 +1,121 @@
+//! Signed distance functions, one shape per file.
+//!
+//! A shape is plain data (its parameters, in its own local frame); its SDF is
+//! written once, generic over [`Real`], so the same formula runs in `f64`,
+//! `f32`, on SIMD lanes and under flop counting. Distances are negative
+//! inside, positive outside, and never larger than the true distance to the
+//! surface (exact for every kind but the Mandelbulb, whose estimator is a
+//! bound in practice, see `mandelbulb.rs`).
+
+mod box_frame;
+mod cone;
+mod cuboid;
+mod mandelbulb;
+mod octahedron;
+mod plane;
+mod sphere;
+mod torus;
+
+pub use box_frame::BoxFrame;
+pub use cone::Cone;
+pub use cuboid::Cuboid;
+pub use mandelbulb::Mandelbulb;
+pub use octahedron::Octahedron;
+pub use plane::Plane;
+pub use sphere::Sphere;
+pub use torus::Torus;
+
+use crate::real::Real;
+use crate::vector::Vec3;
+
+/// A shape in its local frame that knows its signed distance.
+pub trait Sdf {
+    /// Signed distance from `p` (local coordinates) to the surface.
+    fn distance<R: Real>(&self, p: Vec3<R>) -> R;
+}
+
+/// The kinds of shape a scene can hold, with their parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    Sphere(Sphere),
+    Plane(Plane),
+    Box(Cuboid),
+    Torus(Torus),
+    Cone(Cone),
+    Octahedron(Octahedron),
+    BoxFrame(BoxFrame),
+    Mandelbulb(Mandelbulb),
+}
+
+/// The name of each kind as the scene format spells it, in a fixed order.
+pub const KINDS: [&str; 8] = ["sphere", "plane", "box", "torus", "cone", "octahedron", "boxframe", "mandelbulb"];
+
+impl Shape {
+    /// The kind's name as the scene format spells it.
+    pub fn kind(&self) -> &'static str {
+        KINDS[self.kind_index()]
+    }
+
+    /// Position of the kind in [`KINDS`].
+    pub fn kind_index(&self) -> usize {
+        match self {
+            Shape::Sphere(_) => 0,
+            Shape::Plane(_) => 1,
+            Shape::Box(_) => 2,
+            Shape::Torus(_) => 3,
+            Shape::Cone(_) => 4,
+            Shape::Octahedron(_) => 5,
+            Shape::BoxFrame(_) => 6,
+            Shape::Mandelbulb(_) => 7,
+        }
+    }
+
+    /// Radius of a sphere around the local origin that holds the whole shape,
+    /// or `None` for the unbounded plane.
+    pub fn bounding_radius(&self) -> Option<f64> {
+        match self {
+            Shape::Sphere(s) => Some(s.radius),
+            Shape::Plane(_) => None,
+            Shape::Box(b) => Some(b.half_extents.length()),
+            Shape::Torus(t) => Some(t.ring_radius + t.tube_radius),
+            Shape::Cone(c) => Some(c.bottom_radius.max(c.top_radius).hypot(c.half_height)),
+            Shape::Octahedron(o) => Some(o.size),
+            Shape::BoxFrame(b) => Some(b.half_extents.length()),
+            Shape::Mandelbulb(_) => Some(Mandelbulb::BOUND_RADIUS),
+        }
+    }
+}
+
+impl Sdf for Shape {
+    #[inline(always)]
+    fn distance<R: Real>(&self, p: Vec3<R>) -> R {
+        match self {
+            Shape::Sphere(s) => s.distance(p),
+            Shape::Plane(s) => s.distance(p),
+            Shape::Box(s) => s.distance(p),
+            Shape::Torus(s) => s.distance(p),
+            Shape::Cone(s) => s.distance(p),
+            Shape::Octahedron(s) => s.distance(p),
+            Shape::BoxFrame(s) => s.distance(p),
+            Shape::Mandelbulb(s) => s.distance(p),
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod test_support {
+    use super::Sdf;
+    use crate::vector::Vec3;
+
+    pub fn d(s: &impl Sdf, x: f64, y: f64, z: f64) -> f64 {
+        s.distance(Vec3::new(x, y, z))
+    }
+
+    pub fn d32(s: &impl Sdf, x: f32, y: f32, z: f32) -> f32 {
+        s.distance(Vec3::new(x, y, z))
+    }
+
+    pub fn close(a: f64, b: f64) {
+        assert!((a - b).abs() < 1e-9, "{a} != {b}");
+    }
+}

@@ -1,0 +1,151 @@
+//! Render settings: the optional `render` block of a scene file, with
+//! documented defaults, which command-line flags may override.
+
+use crate::rotation::RotationConvention;
+
+/// How shadow rays are traced.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shadows {
+    /// No shadow rays: every light reaches every surface facing it.
+    None,
+    /// A shadow ray that hits anything before the light blocks it fully.
+    Hard,
+    /// Íñigo Quílez's penumbra estimate min(1, k·d/t) along the shadow ray.
+    Soft { k: f64 },
+}
+
+/// The penumbra factor k of soft shadows when none is given.
+pub const DEFAULT_SOFT_K: f64 = 16.0;
+
+/// How a point light's emission falls off with the distance r to it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Falloff {
+    /// Irradiance = emission.
+    None,
+    /// Irradiance = emission / r.
+    Linear,
+    /// Irradiance = emission / (4π r²): a point source of power `emission`.
+    Quadratic,
+}
+
+impl Falloff {
+    pub const NAMES: [&'static str; 3] = ["none", "linear", "quadratic"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Falloff::None => "none",
+            Falloff::Linear => "linear",
+            Falloff::Quadratic => "quadratic",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "none" => Some(Falloff::None),
+            "linear" => Some(Falloff::Linear),
+            "quadratic" => Some(Falloff::Quadratic),
+            _ => None,
+        }
+    }
+}
+
+/// Everything that decides the image besides the scene's geometry, camera,
+/// lights and materials. See `docs/scene-format.md` for each field.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    pub width: u32,
+    pub height: u32,
+    /// Samples per pixel *per axis*: each pixel averages spp × spp stratified samples.
+    pub spp: u32,
+    /// Reflection bounces after the primary hit.
+    pub max_depth: u32,
+    pub shadows: Shadows,
+    pub falloff: Falloff,
+    /// Ambient light, as a fraction of the albedo.
+    pub ambient: f64,
+    /// Phong specular coefficient k_s.
+    pub specular: f64,
+    /// Linear RGB radiance of rays that hit nothing.
+    pub background: [f64; 3],
+    /// Linear scale applied before the tone map.
+    pub exposure: f64,
+    /// A march stops with a hit when the scene distance falls below this.
+    pub epsilon: f64,
+    /// A march stops with a miss when t exceeds this.
+    pub max_distance: f64,
+    /// A march stops (counted, shaded as a miss) after this many steps.
+    pub max_steps: u32,
+    pub rotation_convention: RotationConvention,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            width: 1000,
+            height: 500,
+            spp: 1,
+            max_depth: 3,
+            shadows: Shadows::Hard,
+            falloff: Falloff::Linear,
+            ambient: 0.05,
+            specular: 0.5,
+            background: [0.0, 0.0, 0.0],
+            exposure: 1.0,
+            epsilon: 1e-4,
+            max_distance: 100.0,
+            max_steps: 1000,
+            rotation_convention: RotationConvention::Course,
+        }
+    }
+}
+
+/// Limits on settings, shared by the scene loader and the command line.
+pub mod limits {
+    /// Largest width or height.
+    pub const MAX_SIDE: u32 = 32768;
+    /// Largest samples per axis (64 × 64 = 4096 per pixel).
+    pub const MAX_SPP: u32 = 64;
+    pub const MAX_DEPTH: u32 = 64;
+    pub const MAX_STEPS: u32 = 10_000_000;
+    /// Bytes the image buffers of one pixel take (see `film.rs`).
+    pub const BYTES_PER_PIXEL: u64 = 4 * 9;
+}
+
+impl Settings {
+    /// Total samples per pixel.
+    pub fn samples_per_pixel(&self) -> u32 {
+        self.spp * self.spp
+    }
+}
+
+/// Checks a resolution before anything is allocated for it: each side in
+/// 1..=[`limits::MAX_SIDE`], and the image buffers within the memory the
+/// machine has available. Returns the reason on failure.
+pub fn check_resolution(width: u64, height: u64) -> Result<(), String> {
+    for (name, v) in [("width", width), ("height", height)] {
+        if v == 0 || v > limits::MAX_SIDE as u64 {
+            return Err(format!("{name} must be in 1..={}, got {v}", limits::MAX_SIDE));
+        }
+    }
+    let bytes = width * height * limits::BYTES_PER_PIXEL;
+    if let Some(available) = available_memory()
+        && bytes > available
+    {
+        return Err(format!(
+            "{width}x{height} needs {:.1} GiB for the image buffers, more than the {:.1} GiB of memory available",
+            bytes as f64 / GIB,
+            available as f64 / GIB
+        ));
+    }
+    Ok(())
+}
+
+const GIB: f64 = (1u64 << 30) as f64;
+
+/// MemAvailable from /proc/meminfo, if the system reports it.
+fn available_memory() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}

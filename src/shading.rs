@@ -1,0 +1,83 @@
+//! The shading model, written once for every number type. Each formula here
+//! is stated in `docs/shading.md`; change both together.
+
+use crate::real::Real;
+use crate::settings::Falloff;
+use crate::vector::Vec3;
+
+/// Irradiance scale of a point light at distance `r` (before the cosine).
+#[inline(always)]
+pub fn falloff<R: Real>(falloff: Falloff, r: R) -> R {
+    match falloff {
+        Falloff::None => R::of(1.0),
+        Falloff::Linear => R::of(1.0) / r,
+        Falloff::Quadratic => R::of(1.0 / (4.0 * std::f64::consts::PI)) / (r * r),
+    }
+}
+
+/// Phong's diffuse + specular response to one light, per unit of the
+/// light's irradiance, for unit normal `n`, unit direction to the light `l`
+/// and unit direction to the viewer `v`. Zero for a light behind the surface.
+#[inline(always)]
+pub fn phong<R: Real>(n: Vec3<R>, l: Vec3<R>, v: Vec3<R>, albedo: Vec3<R>, specular: R, shininess: R) -> Vec3<R> {
+    let zero = R::of(0.0);
+    let n_dot_l = n.dot(l);
+    let facing = n_dot_l.gt(zero);
+    // Mirror direction of the light about n: 2(n·l)n − l.
+    let r = n * (R::of(2.0) * n_dot_l) - l;
+    let highlight = specular * r.dot(v).max(zero).powf(shininess);
+    let response = albedo * n_dot_l + Vec3::splat(highlight);
+    Vec3::select(facing, response, Vec3::zero())
+}
+
+/// The tone map of 8-bit outputs: exposure, clamp to [0, 1], sRGB encoding,
+/// rounding to the nearest of 256 levels. `linear` is the pixel's mean
+/// radiance over its samples (samples are averaged before this, never after).
+#[inline]
+pub fn tone_map(linear: f32, exposure: f64) -> u8 {
+    let v = ((linear as f64) * exposure).clamp(0.0, 1.0);
+    let encoded = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
+    (encoded * 255.0).round() as u8
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn phong_terms() {
+        let n = Vec3::new(0.0, 1.0, 0.0);
+        let albedo = Vec3::new(0.5, 0.25, 1.0);
+        // Light straight above, viewer straight above: cosine 1, highlight 1.
+        let c = phong(n, n, n, albedo, 0.5, 10.0);
+        assert_eq!(c, Vec3::new(1.0, 0.75, 1.5));
+        // Light behind the surface: nothing.
+        let c = phong(n, -n, n, albedo, 0.5, 10.0);
+        assert_eq!(c, Vec3::zero());
+        // Light at 60° from the normal, viewer on the mirror side.
+        let l = Vec3::new(3f64.sqrt() / 2.0, 0.5, 0.0);
+        let v = Vec3::new(-(3f64.sqrt()) / 2.0, 0.5, 0.0);
+        let c = phong(n, l, v, albedo, 1.0, 2.0);
+        assert!((c.x - (0.25 + 1.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn falloffs() {
+        assert_eq!(falloff(Falloff::None, 4.0), 1.0);
+        assert_eq!(falloff(Falloff::Linear, 4.0), 0.25);
+        assert!((falloff(Falloff::Quadratic, 2.0) - 1.0 / (16.0 * std::f64::consts::PI)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn srgb_tone_map() {
+        assert_eq!(tone_map(0.0, 1.0), 0);
+        assert_eq!(tone_map(1.0, 1.0), 255);
+        assert_eq!(tone_map(7.0, 1.0), 255);
+        assert_eq!(tone_map(-1.0, 1.0), 0);
+        // Linear 0.5 encodes to 0.7354 → 188.
+        assert_eq!(tone_map(0.5, 1.0), 188);
+        assert_eq!(tone_map(0.25, 2.0), 188);
+        // The linear toe: 0.002 → 12.92·0.002·255 = 6.6 → 7.
+        assert_eq!(tone_map(0.002, 1.0), 7);
+    }
+}

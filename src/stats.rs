@@ -1,0 +1,80 @@
+//! Work counters of a render, summed over threads.
+
+use std::ops::AddAssign;
+use std::time::Duration;
+
+/// What a render did. Counted by the engines as they go (per row, then
+/// summed), so that engines can be compared by work as well as by time.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Camera rays, including the extra centre ray traced for the AOVs when
+    /// spp is even.
+    pub primary_rays: u64,
+    pub shadow_rays: u64,
+    pub reflection_rays: u64,
+    /// March steps of all rays.
+    pub steps: u64,
+    /// Evaluations of one object's SDF (a step over k objects counts k; a
+    /// normal counts 6).
+    pub sdf_evals: u64,
+    /// Rays (of any kind) that ran out of steps.
+    pub rays_at_step_limit: u64,
+    /// Pixels with at least one camera ray that ran out of steps.
+    pub pixels_at_step_limit: u64,
+}
+
+impl Counters {
+    pub fn rays(&self) -> u64 {
+        self.primary_rays + self.shadow_rays + self.reflection_rays
+    }
+}
+
+impl AddAssign for Counters {
+    fn add_assign(&mut self, o: Self) {
+        self.primary_rays += o.primary_rays;
+        self.shadow_rays += o.shadow_rays;
+        self.reflection_rays += o.reflection_rays;
+        self.steps += o.steps;
+        self.sdf_evals += o.sdf_evals;
+        self.rays_at_step_limit += o.rays_at_step_limit;
+        self.pixels_at_step_limit += o.pixels_at_step_limit;
+    }
+}
+
+/// Counters plus how long the render took.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stats {
+    pub counters: Counters,
+    pub wall_time: Duration,
+    pub threads: usize,
+}
+
+impl Stats {
+    /// A human-readable report, one `name: value` per line.
+    pub fn report(&self, pixels: u64) -> String {
+        let c = &self.counters;
+        let rays = c.rays();
+        let per = |a: u64, b: u64| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+        let secs = self.wall_time.as_secs_f64();
+        format!(
+            "wall time: {secs:.3} s ({threads} threads)\n\
+             rays: {rays} (primary {p}, shadow {s}, reflection {r})\n\
+             march steps: {steps} ({spr:.2} per ray)\n\
+             sdf evaluations: {evals} ({epp:.1} per pixel)\n\
+             rays at step limit: {rl}\n\
+             pixels at step limit: {pl} of {pixels}\n\
+             rays per second: {rps:.3e}",
+            threads = self.threads,
+            p = c.primary_rays,
+            s = c.shadow_rays,
+            r = c.reflection_rays,
+            steps = c.steps,
+            spr = per(c.steps, rays),
+            evals = c.sdf_evals,
+            epp = per(c.sdf_evals, pixels),
+            rl = c.rays_at_step_limit,
+            pl = c.pixels_at_step_limit,
+            rps = if secs > 0.0 { rays as f64 / secs } else { 0.0 },
+        )
+    }
+}
