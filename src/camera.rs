@@ -69,8 +69,9 @@ mod tests {
         assert!((dir(&c, 0.0, 0.0) - top_left).length() < 1e-12);
         let bottom_right = DVec3::new(2.0, -1.0, 1.0).normalize();
         assert!((dir(&c, 200.0, 100.0) - bottom_right).length() < 1e-12);
-        // Pixel (0, 0)'s centre is half a pixel in from the corner.
-        let first = DVec3::new(-2.0 + 0.02, 1.0 - 0.02, 1.0).normalize();
+        // Pixels are 4/200 = 0.02 wide and 2/100 = 0.02 high on the film at z = 1;
+        // pixel (0, 0)'s centre is half of that in from the corner.
+        let first = DVec3::new(-2.0 + 0.01, 1.0 - 0.01, 1.0).normalize();
         assert!((dir(&c, 0.5, 0.5) - first).length() < 1e-12);
         assert!((c.direction(0.5f32, 0.5f32).x as f64 - first.x).abs() < 1e-6);
     }
