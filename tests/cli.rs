@@ -1,0 +1,168 @@
+//! The command line as a user meets it: exit codes, one-line errors that
+//! name the place in the input, and no output file after a failure.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const SCENE: &str = r#"{
+  "camera": {"fov": 40, "position": [0, 0, 0]},
+  "pointlight": {"position": [0, 10, 0], "emission": [50, 50, 50]},
+  "objects": [
+    {"kind": "sphere", "position": [0, 0, 6], "color": [0.8, 0.2, 0.2], "params": {"radius": 1}},
+    {"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": -1}}
+  ],
+  "render": {"width": 32, "height": 16}
+}"#;
+
+fn sphere(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sphere")).args(args).current_dir(dir).output().expect("the binary runs")
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Files in `dir` other than the scene files the test wrote.
+fn outputs(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| !n.ends_with(".json"))
+        .collect();
+    v.sort();
+    v
+}
+
+/// Runs a render that must fail as bad input: exit code 2, one line on
+/// stderr containing `expected`, and nothing written.
+fn assert_refused(scene_text: &str, extra: &[&str], expected: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "bad.json", scene_text);
+    let mut args = vec!["render", "bad.json", "-o", "out.png"];
+    args.extend_from_slice(extra);
+    let out = sphere(&args, dir.path());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "not one line: {stderr}");
+    assert!(stderr.contains(expected), "expected {expected:?} in {stderr:?}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(outputs(dir.path()), Vec::<String>::new(), "a failed render left files behind");
+}
+
+#[test]
+fn renders_each_format_and_the_default_name() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "tiny.json", SCENE);
+    for name in ["a.png", "a.exr", "a.ppm"] {
+        let out = sphere(&["render", "tiny.json", "-o", name], dir.path());
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let out = sphere(&["render", "tiny.json"], dir.path());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(outputs(dir.path()), ["a.exr", "a.png", "a.ppm", "tiny.png"]);
+    let ppm = std::fs::read(dir.path().join("a.ppm")).unwrap();
+    assert!(ppm.starts_with(b"P6\n32 16\n255\n"));
+    assert_eq!(ppm.len(), "P6\n32 16\n255\n".len() + 32 * 16 * 3);
+}
+
+#[test]
+fn stats_report_the_work() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "tiny.json", SCENE);
+    let out = sphere(&["render", "tiny.json", "-o", "s.png", "--stats", "--threads", "1", "--size", "20x10"], dir.path());
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for key in ["wall time:", "(1 threads)", "rays: ", "primary 200", "march steps:", "sdf evaluations:", "pixels at step limit: 0 of 200"] {
+        assert!(text.contains(key), "{key:?} missing in {text}");
+    }
+}
+
+#[test]
+fn info_describes_the_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "tiny.json", SCENE);
+    let out = sphere(&["info", "tiny.json"], dir.path());
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for key in ["objects: 2", "sphere: 1", "plane: 1", "lights: 1", "hard shadows", "bounds"] {
+        assert!(text.contains(key), "{key:?} missing in {text}");
+    }
+}
+
+#[test]
+fn malformed_json() {
+    assert_refused("{\"camera\": ", &[], "bad.json:1:");
+}
+
+#[test]
+fn unknown_kind() {
+    assert_refused(&SCENE.replace("\"plane\"", "\"plain\""), &[], "bad.json: objects[1].kind: unknown kind \"plain\"");
+}
+
+#[test]
+fn missing_field() {
+    assert_refused(&SCENE.replace("\"radius\": 1", ""), &[], "bad.json: objects[0].params.radius: missing required field");
+}
+
+#[test]
+fn suspicious_extra_field() {
+    assert_refused(&SCENE.replace("\"radius\": 1", "\"radius\": 1, \"raduis\": 2"), &[], "objects[0].params.raduis: unknown field");
+}
+
+#[test]
+fn non_finite_number() {
+    assert_refused(&SCENE.replace("\"radius\": 1", "\"radius\": 1e400"), &[], "bad.json:5:");
+}
+
+#[test]
+fn negative_radius() {
+    assert_refused(&SCENE.replace("\"radius\": 1", "\"radius\": -1"), &[], "bad.json: objects[0].params.radius: must be > 0, got -1");
+}
+
+#[test]
+fn zero_normal() {
+    assert_refused(&SCENE.replace("[0, 1, 0]", "[0, 0, 0]"), &[], "objects[1].params.normal: must not be the zero vector");
+}
+
+#[test]
+fn zero_and_absurd_resolutions() {
+    assert_refused(&SCENE.replace("\"width\": 32", "\"width\": 0"), &[], "render.width: must be in 1..=32768, got 0");
+    assert_refused(SCENE, &["--size", "0x10"], "--size: width must be in 1..=32768, got 0");
+    assert_refused(SCENE, &["--size", "100000x10"], "--size: width must be in 1..=32768");
+    // Within the per-side limit but far more than this machine's memory.
+    assert_refused(SCENE, &["--size", "32768x32768"], "more than the");
+    assert_refused(SCENE, &["--size", "big"], "--size: expected WIDTHxHEIGHT");
+}
+
+#[test]
+fn bad_flags() {
+    assert_refused(SCENE, &["--engine", "warp"], "unknown engine \"warp\"");
+    assert_refused(SCENE, &["--spp", "0"], "--spp: must be in 1..=64");
+    assert_refused(SCENE, &["--threads", "0"], "--threads must be at least 1");
+    assert_refused(SCENE, &["--epsilon", "NaN"], "--epsilon: must be in (0, 1)");
+    assert_refused(SCENE, &["--soft-k", "4"], "--soft-k only applies with soft shadows");
+}
+
+#[test]
+fn unknown_output_format_is_refused_before_rendering() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "tiny.json", SCENE);
+    let out = sphere(&["render", "tiny.json", "-o", "out.jpg"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown output format"));
+    assert!(outputs(dir.path()).is_empty());
+}
+
+#[test]
+fn missing_scene_file_and_unwritable_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = sphere(&["render", "nope.json", "-o", "o.png"], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: nope.json: "));
+    write(dir.path(), "tiny.json", SCENE);
+    let out = sphere(&["render", "tiny.json", "-o", "no/such/dir/o.png"], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+    assert!(outputs(dir.path()).is_empty());
+}
