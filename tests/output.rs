@@ -1,0 +1,68 @@
+//! The image files read back: EXR channels hold exactly the rendered
+//! buffers, PNG and PPM hold the documented tone map.
+
+use sphere::{RenderOptions, Scene, output, render};
+
+const SCENE: &str = r#"{
+  "camera": {"fov": 40, "position": [0, 0, 0]},
+  "pointlight": {"position": [0, 10, 0], "emission": [50, 50, 50]},
+  "objects": [
+    {"kind": "sphere", "position": [0, 0, 6], "color": [0.8, 0.2, 0.2], "params": {"radius": 1}},
+    {"kind": "torus", "position": [1.5, 0, 7], "rotation": [60, 0, 0], "color": [0.2, 0.8, 0.2], "params": {"r1": 1, "r2": 0.3}}
+  ],
+  "render": {"width": 24, "height": 12, "spp": 2}
+}"#;
+
+#[test]
+fn exr_png_and_ppm_hold_the_render() {
+    let scene = Scene::from_json(SCENE, "t.json").unwrap();
+    let image = render(&scene, &scene.settings, &RenderOptions::default(), &|_| {}).unwrap().image;
+    let dir = tempfile::tempdir().unwrap();
+
+    let exr_path = dir.path().join("t.exr");
+    output::write_image(&exr_path, &image, 1.0).unwrap();
+    let file = exr::prelude::read_first_flat_layer_from_file(&exr_path).unwrap();
+    let layer = &file.layer_data;
+    assert_eq!((layer.size.0, layer.size.1), (24, 12));
+    let channel = |name: &str| -> Vec<f32> {
+        let c = layer.channel_data.list.iter().find(|c| c.name.to_string() == name).unwrap_or_else(|| panic!("no {name}"));
+        match &c.sample_data {
+            exr::prelude::FlatSamples::F32(v) => v.clone(),
+            other => panic!("{name} is not f32: {other:?}"),
+        }
+    };
+    let names: Vec<String> = layer.channel_data.list.iter().map(|c| c.name.to_string()).collect();
+    for n in ["R", "G", "B"].iter().chain(output::EXR_AOV_CHANNELS.iter()) {
+        assert!(names.contains(&n.to_string()), "{n} missing from {names:?}");
+    }
+    let (r, depth, id, ny, steps) =
+        (channel("R"), channel("depth"), channel("object_id"), channel("normal.Y"), channel("steps"));
+    for (i, p) in image.pixels.iter().enumerate() {
+        assert_eq!(r[i], p.rgb[0]);
+        assert_eq!(depth[i], p.depth);
+        assert_eq!(id[i], p.object_id);
+        assert_eq!(ny[i], p.normal[1]);
+        assert_eq!(steps[i], p.steps);
+    }
+    assert!(id.contains(&0.0) && id.contains(&1.0) && id.contains(&-1.0));
+    assert!(depth.contains(&f32::INFINITY));
+    assert!(steps.iter().all(|&s| s >= 5.0), "every pixel marches at least a few steps");
+
+    let png_path = dir.path().join("t.png");
+    output::write_image(&png_path, &image, 1.5).unwrap();
+    let png = image::open(&png_path).unwrap().to_rgb8();
+    assert_eq!(png.as_raw(), &image.to_srgb8(1.5));
+
+    let ppm_path = dir.path().join("t.ppm");
+    output::write_image(&ppm_path, &image, 1.5).unwrap();
+    let ppm = std::fs::read(&ppm_path).unwrap();
+    let header = b"P6\n24 12\n255\n";
+    assert_eq!(&ppm[..header.len()], header);
+    assert_eq!(&ppm[header.len()..], png.as_raw().as_slice());
+
+    // No temporary files are left beside the outputs.
+    let mut names: Vec<String> =
+        std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    assert_eq!(names, ["t.exr", "t.png", "t.ppm"]);
+}
