@@ -71,10 +71,19 @@ fn renders_each_format_and_the_default_name() {
 fn stats_report_the_work() {
     let dir = tempfile::tempdir().unwrap();
     write(dir.path(), "tiny.json", SCENE);
-    let out = sphere(&["render", "tiny.json", "-o", "s.png", "--stats", "--threads", "1", "--size", "20x10"], dir.path());
+    let out =
+        sphere(&["render", "tiny.json", "-o", "s.png", "--stats", "--threads", "1", "--size", "20x10"], dir.path());
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    for key in ["wall time:", "(1 threads)", "rays: ", "primary 200", "march steps:", "sdf evaluations:", "pixels at step limit: 0 of 200"] {
+    for key in [
+        "wall time:",
+        "(1 threads)",
+        "rays: ",
+        "primary 200",
+        "march steps:",
+        "sdf evaluations:",
+        "pixels at step limit: 0 of 200",
+    ] {
         assert!(text.contains(key), "{key:?} missing in {text}");
     }
 }
@@ -103,12 +112,20 @@ fn unknown_kind() {
 
 #[test]
 fn missing_field() {
-    assert_refused(&SCENE.replace("\"radius\": 1", ""), &[], "bad.json: objects[0].params.radius: missing required field");
+    assert_refused(
+        &SCENE.replace("\"radius\": 1", ""),
+        &[],
+        "bad.json: objects[0].params.radius: missing required field",
+    );
 }
 
 #[test]
 fn suspicious_extra_field() {
-    assert_refused(&SCENE.replace("\"radius\": 1", "\"radius\": 1, \"raduis\": 2"), &[], "objects[0].params.raduis: unknown field");
+    assert_refused(
+        &SCENE.replace("\"radius\": 1", "\"radius\": 1, \"raduis\": 2"),
+        &[],
+        "objects[0].params.raduis: unknown field",
+    );
 }
 
 #[test]
@@ -118,12 +135,20 @@ fn non_finite_number() {
 
 #[test]
 fn negative_radius() {
-    assert_refused(&SCENE.replace("\"radius\": 1", "\"radius\": -1"), &[], "bad.json: objects[0].params.radius: must be > 0, got -1");
+    assert_refused(
+        &SCENE.replace("\"radius\": 1", "\"radius\": -1"),
+        &[],
+        "bad.json: objects[0].params.radius: must be > 0, got -1",
+    );
 }
 
 #[test]
 fn zero_normal() {
-    assert_refused(&SCENE.replace("[0, 1, 0]", "[0, 0, 0]"), &[], "objects[1].params.normal: must not be the zero vector");
+    assert_refused(
+        &SCENE.replace("[0, 1, 0]", "[0, 0, 0]"),
+        &[],
+        "objects[1].params.normal: must not be the zero vector",
+    );
 }
 
 #[test]

@@ -25,7 +25,8 @@ fn exr_png_and_ppm_hold_the_render() {
     let layer = &file.layer_data;
     assert_eq!((layer.size.0, layer.size.1), (24, 12));
     let channel = |name: &str| -> Vec<f32> {
-        let c = layer.channel_data.list.iter().find(|c| c.name.to_string() == name).unwrap_or_else(|| panic!("no {name}"));
+        let c =
+            layer.channel_data.list.iter().find(|c| c.name.to_string() == name).unwrap_or_else(|| panic!("no {name}"));
         match &c.sample_data {
             exr::prelude::FlatSamples::F32(v) => v.clone(),
             other => panic!("{name} is not f32: {other:?}"),

@@ -140,7 +140,8 @@ fn negative_and_degenerate_sizes() {
     assert_eq!(e, "test.json: objects[1].params.radius: must be > 0, got -1");
     let e = object_error(r#"{"kind": "box", "position": [0, 0, 0], "params": {"extents": [1, -2, 1]}}"#);
     assert_eq!(e, "test.json: objects[1].params.extents: each component must be > 0, got [1, -2, 1]");
-    let e = object_error(r#"{"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 0, 0], "displacement": 1}}"#);
+    let e =
+        object_error(r#"{"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 0, 0], "displacement": 1}}"#);
     assert_eq!(e, "test.json: objects[1].params.normal: must not be the zero vector");
     let e = object_error(r#"{"kind": "torus", "position": [0, 0, 0], "params": {"r1": 1, "r2": 0}}"#);
     assert_eq!(e, "test.json: objects[1].params.r2: must be > 0, got 0");
@@ -148,7 +149,9 @@ fn negative_and_degenerate_sizes() {
     assert!(e.starts_with("test.json: objects[1].params: must be [r_bottom, r_top, half_height]"), "{e}");
     let e = object_error(r#"{"kind": "cone", "position": [0, 0, 0], "params": [1, -0.5, 1]}"#);
     assert_eq!(e, "test.json: objects[1].params[1]: must be >= 0, got -0.5");
-    let e = object_error(r#"{"kind": "boxframe", "position": [0, 0, 0], "params": {"extents": [1, 1, 1], "thickness": 3}}"#);
+    let e = object_error(
+        r#"{"kind": "boxframe", "position": [0, 0, 0], "params": {"extents": [1, 1, 1], "thickness": 3}}"#,
+    );
     assert!(e.starts_with("test.json: objects[1].params.thickness: must be at most"), "{e}");
     let e = object_error(r#"{"kind": "octahedron", "position": [0, 0, 0], "params": {"s": 0}}"#);
     assert_eq!(e, "test.json: objects[1].params.s: must be > 0, got 0");

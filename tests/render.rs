@@ -112,12 +112,14 @@ fn shadows_block_the_light() {
     // Lit floor: ambient + n·l, with n·l ≈ 1 under a light 20 units up.
     assert!((centre.rgb[0] - 1.25).abs() < 1e-2, "{:?}", centre.rgb);
     // Shadowed floor gets the ambient term alone.
-    let in_shadow = |img: &Image| img.pixels.iter().filter(|p| p.object_id == 0.0 && (p.rgb[0] - 0.25).abs() < 1e-6).count();
+    let in_shadow =
+        |img: &Image| img.pixels.iter().filter(|p| p.object_id == 0.0 && (p.rgb[0] - 0.25).abs() < 1e-6).count();
     assert_eq!(in_shadow(&none), 0);
     let shadowed = in_shadow(&hard);
     assert!(shadowed > 10, "only {shadowed} floor pixels in shadow");
     // The umbra is right of centre (x > 0 is the right of the image here).
-    let right_half = hard.pixels.iter().enumerate().filter(|(i, p)| i % 21 > 10 && (p.rgb[0] - 0.25).abs() < 1e-6).count();
+    let right_half =
+        hard.pixels.iter().enumerate().filter(|(i, p)| i % 21 > 10 && (p.rgb[0] - 0.25).abs() < 1e-6).count();
     assert_eq!(right_half, shadowed, "shadow on the wrong side");
 }
 
@@ -153,13 +155,8 @@ fn threads_and_precisions_agree() {
     let one = with(1, sphere::Precision::F64);
     assert_eq!(one, with(2, sphere::Precision::F64), "thread count changed the image");
     let f32 = with(2, sphere::Precision::F32);
-    let worst = one
-        .to_srgb8(1.0)
-        .iter()
-        .zip(f32.to_srgb8(1.0))
-        .map(|(a, b)| (*a as i32 - b as i32).abs())
-        .max()
-        .unwrap();
+    let worst =
+        one.to_srgb8(1.0).iter().zip(f32.to_srgb8(1.0)).map(|(a, b)| (*a as i32 - b as i32).abs()).max().unwrap();
     assert!(worst <= 2, "f32 differs from f64 by {worst}/255");
 }
 

@@ -3,7 +3,8 @@ use crate::real::{Mask, Real};
 use crate::vector::Vec3;
 
 /// The Mandelbulb fractal at unit scale (it fits in a ball of radius
-/// [`Mandelbulb::BOUND_RADIUS`] for power 8), with its polar axis along local y.
+/// 2^(1/(n−1)), 1.104 for power n = 8, see [`Mandelbulb::bound_radius`]),
+/// with its polar axis along local y.
 ///
 /// Iteration: z ← r^n·(sin nθ cos nφ, cos nθ, sin nθ sin nφ) + p with
 /// r = |z|, θ = acos(z_y / r), φ = atan2(z_z, z_x), starting at z = p, for at
@@ -20,13 +21,19 @@ impl Mandelbulb {
     pub const DEFAULT_POWER: f64 = 8.0;
     pub const DEFAULT_ITERATIONS: u32 = 12;
     pub const DEFAULT_BAILOUT: f64 = 2.0;
-    /// A ball that holds the power-8 bulb (its surface reaches about 1.14).
-    pub const BOUND_RADIUS: f64 = 1.2;
-    /// Beyond BOUND_RADIUS + this margin the distance to the bounding ball is
-    /// used instead of the estimator, which overestimates far away (for a
-    /// point at r > bailout it returns 0.5·r·ln r, more than r − 1.2 once
-    /// r ≳ 4.4).
+    /// Beyond bound_radius() + this margin the distance to the bounding ball
+    /// is used instead of the estimator, which overestimates far away (for a
+    /// point at r > bailout it returns 0.5·r·ln r, more than the distance
+    /// r − 1.1 to the power-8 bulb once r ≳ 4.4).
     pub const BOUND_MARGIN: f64 = 1.0;
+
+    /// Radius of a ball around the centre that holds the whole set: with
+    /// R = 2^(1/(n−1)), a point c with |c| > R has |z₂| ≥ |c|ⁿ − |c| =
+    /// |c|(|c|ⁿ⁻¹ − 1) > |c|, and by induction its orbit grows without
+    /// bound, so it is not in the set.
+    pub fn bound_radius(&self) -> f64 {
+        2f64.powf(1.0 / (self.power - 1.0))
+    }
 }
 
 impl Default for Mandelbulb {
@@ -66,7 +73,7 @@ impl Sdf for Mandelbulb {
         }
         let r = r.max(R::of(1e-30));
         let estimate = R::of(0.5) * r.ln() * r / dr;
-        let to_bound = p.length() - R::of(Self::BOUND_RADIUS);
+        let to_bound = p.length() - R::of(self.bound_radius());
         R::select(to_bound.gt(R::of(Self::BOUND_MARGIN)), to_bound, estimate)
     }
 }
@@ -80,14 +87,47 @@ mod tests {
     fn outside_inside_and_far() {
         let s = Mandelbulb::default();
         // Far away: the bounding ball.
-        close(d(&s, 0.0, 0.0, 10.0), 10.0 - Mandelbulb::BOUND_RADIUS);
+        close(d(&s, 0.0, 0.0, 10.0), 10.0 - 2f64.powf(1.0 / 7.0));
         // The origin is in the set (z stays 0): distance ≤ 0.
         assert!(d(&s, 0.0, 0.0, 0.0) <= 0.0);
-        // Just outside the bound ball but inside the margin: positive.
+        // Outside the bound ball but inside the margin: positive.
         assert!(d(&s, 0.0, 0.0, 1.5) > 0.0);
+        assert!(d(&s, 0.0, 1.2, 0.0) > 0.0);
         // Along +x the surface is crossed between 0.5 and 1.3.
         assert!(d(&s, 0.5, 0.0, 0.0) < 0.0);
         assert!(d(&s, 1.3, 0.0, 0.0) > 0.0);
+    }
+
+    #[test]
+    fn every_point_beyond_the_bound_escapes() {
+        // Iterate the orbit directly (no estimator) for points just outside
+        // the bound radius of several powers: all of them must escape.
+        for power in [2.0, 3.0, 8.0, 12.0] {
+            let s = Mandelbulb { power, ..Mandelbulb::default() };
+            let radius = s.bound_radius() * 1.001;
+            for i in 0..500 {
+                let (a, b) = (i as f64 * 2.399_963, (i as f64 / 250.0 - 1.0).clamp(-1.0, 1.0).asin());
+                let c = [radius * a.cos() * b.cos(), radius * b.sin(), radius * a.sin() * b.cos()];
+                let mut z = c;
+                let mut escaped = false;
+                for _ in 0..200 {
+                    let r = (z[0] * z[0] + z[1] * z[1] + z[2] * z[2]).sqrt();
+                    if r > 1e6 {
+                        escaped = true;
+                        break;
+                    }
+                    let theta = (z[1] / r).clamp(-1.0, 1.0).acos() * power;
+                    let phi = z[2].atan2(z[0]) * power;
+                    let rn = r.powf(power);
+                    z = [
+                        rn * theta.sin() * phi.cos() + c[0],
+                        rn * theta.cos() + c[1],
+                        rn * theta.sin() * phi.sin() + c[2],
+                    ];
+                }
+                assert!(escaped, "power {power}: {c:?} did not escape");
+            }
+        }
     }
 
     #[test]

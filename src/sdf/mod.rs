@@ -81,7 +81,7 @@ impl Shape {
             Shape::Cone(c) => Some(c.bottom_radius.max(c.top_radius).hypot(c.half_height)),
             Shape::Octahedron(o) => Some(o.size),
             Shape::BoxFrame(b) => Some(b.half_extents.length()),
-            Shape::Mandelbulb(_) => Some(Mandelbulb::BOUND_RADIUS),
+            Shape::Mandelbulb(m) => Some(m.bound_radius()),
         }
     }
 }
