@@ -193,7 +193,11 @@ fn apply_overrides(mut s: Settings, a: &RenderArgs) -> Result<Settings, Error> {
         s.shadows = match name.as_str() {
             "none" => Shadows::None,
             "hard" => Shadows::Hard,
-            _ => Shadows::Soft { k: sphere::settings::DEFAULT_SOFT_K },
+            // Keep the scene's own k if it already asked for soft shadows.
+            _ => match s.shadows {
+                Shadows::Soft { k } => Shadows::Soft { k },
+                _ => Shadows::Soft { k: sphere::settings::DEFAULT_SOFT_K },
+            },
         };
     }
     if let Some(k) = a.soft_k {

@@ -152,7 +152,7 @@ fn negative_and_degenerate_sizes() {
     let e = object_error(
         r#"{"kind": "boxframe", "position": [0, 0, 0], "params": {"extents": [1, 1, 1], "thickness": 3}}"#,
     );
-    assert!(e.starts_with("test.json: objects[1].params.thickness: must be at most"), "{e}");
+    assert!(e.starts_with("test.json: objects[1].params.thickness: must be less than min(extents) = 1"), "{e}");
     let e = object_error(r#"{"kind": "octahedron", "position": [0, 0, 0], "params": {"s": 0}}"#);
     assert_eq!(e, "test.json: objects[1].params.s: must be > 0, got 0");
     let e = object_error(r#"{"kind": "mandelbulb", "position": [0, 0, 0], "params": {"iterations": 2.5}}"#);

@@ -155,10 +155,13 @@ fn shape(kind: &str, p: &Node) -> Result<Shape> {
             let half_extents = p.required("extents")?.positive_vec3()?;
             let thickness_node = p.required("thickness")?;
             let thickness = thickness_node.positive()?;
-            let limit = 2.0 * half_extents.min_element();
-            if thickness > limit {
-                return Err(thickness_node
-                    .error(format!("must be at most the smallest side 2*min(extents) = {limit}, got {thickness}")));
+            // Bars on opposite edges of a face meet once the thickness
+            // reaches the half size: the frame would be a solid box.
+            let limit = half_extents.min_element();
+            if thickness >= limit {
+                return Err(thickness_node.error(format!(
+                    "must be less than min(extents) = {limit} (thicker bars close the faces), got {thickness}"
+                )));
             }
             Shape::BoxFrame(BoxFrame { half_extents, thickness })
         }
