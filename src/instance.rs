@@ -14,17 +14,30 @@ use glam::{DMat3, DVec3};
 pub struct Instance<S> {
     pub shape: S,
     pub position: DVec3,
-    pub to_local: DMat3,
+    /// `None` when the rotation is the identity and is skipped.
+    pub to_local: Option<DMat3>,
 }
 
 impl<S: Sdf> Instance<S> {
+    /// Always applies the rotation matrix, even the identity (the baseline's
+    /// way: no special cases).
     pub fn new(shape: S, object: &Object, convention: RotationConvention) -> Self {
-        Instance { shape, position: object.position, to_local: convention.world_to_local(object.rotation) }
+        Instance { shape, position: object.position, to_local: Some(convention.world_to_local(object.rotation)) }
+    }
+
+    /// Skips the rotation of objects whose rotation is exactly the identity.
+    pub fn skipping_identity(shape: S, object: &Object, convention: RotationConvention) -> Self {
+        let m = convention.world_to_local(object.rotation);
+        Instance { shape, position: object.position, to_local: (m != DMat3::IDENTITY).then_some(m) }
     }
 
     #[inline(always)]
     pub fn distance<R: Real>(&self, p: Vec3<R>) -> R {
-        self.shape.distance((p - Vec3::of(self.position)).transform(&self.to_local))
+        let offset = p - Vec3::of(self.position);
+        match &self.to_local {
+            Some(m) => self.shape.distance(offset.transform(m)),
+            None => self.shape.distance(offset),
+        }
     }
 }
 
@@ -44,6 +57,12 @@ mod tests {
             material: Material { color: DVec3::ONE, reflection: 0.0, shininess: 1.0 },
         };
         let inst = Instance::new(Cuboid { half_extents: half }, &object, RotationConvention::Course);
+        let skipping = Instance::skipping_identity(Cuboid { half_extents: half }, &object, RotationConvention::Course);
+        assert!(skipping.to_local.is_some(), "a real rotation is kept");
+        let unrotated = Object { rotation: DVec3::ZERO, ..object.clone() };
+        let plain = Instance::skipping_identity(Cuboid { half_extents: half }, &unrotated, RotationConvention::Course);
+        assert!(plain.to_local.is_none());
+        assert!((plain.distance(Vec3::new(13.0, 0.0, 0.0)) - 1.0).abs() < 1e-12);
         // Rotated 90° about z the long axis points along world y.
         let d = |x: f64, y: f64, z: f64| inst.distance(Vec3::new(x, y, z));
         assert!((d(10.0, 2.0, 0.0)).abs() < 1e-12);

@@ -16,10 +16,19 @@ use crate::vector::Vec3;
 
 /// The distance to a whole scene, as an engine chooses to compute it.
 pub trait SceneSdf<R: Real>: Sync {
-    /// Distance to the nearest object at `p` and that object's index
-    /// (`usize::MAX` and +inf for a scene with no objects). Counts its SDF
-    /// evaluations in `counters`.
-    fn nearest(&self, p: Vec3<R>, counters: &mut Counters) -> (R, usize);
+    /// What the engine remembers along one ray between steps (for example
+    /// the closest-object cache of the `algorithmic` engine).
+    type Cursor: Copy;
+
+    /// A fresh cursor for a ray; `from_camera` says the ray starts at the
+    /// camera origin, which lets an engine reuse work done once per frame.
+    fn start(&self, from_camera: bool) -> Self::Cursor;
+
+    /// Distance to the nearest object at `p` = o + t·d and that object's
+    /// index (`usize::MAX` and +inf for a scene with no objects). Counts its
+    /// SDF evaluations in `counters`.
+    fn nearest(&self, cursor: &mut Self::Cursor, p: Vec3<R>, t: R, counters: &mut Counters) -> (R, usize);
+
     /// Distance to object `id` alone.
     fn object(&self, id: usize, p: Vec3<R>) -> R;
 }
@@ -66,10 +75,11 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
     /// Sphere tracing (Hart 1996): from t = 0, step by the scene distance at
     /// o + t·d (computed from t, never accumulated) until it falls below
     /// epsilon, t exceeds `max_t`, or the step budget runs out.
-    pub fn march(&self, o: Vec3<R>, d: Vec3<R>, max_t: R, c: &mut Counters) -> March<R> {
+    pub fn march(&self, o: Vec3<R>, d: Vec3<R>, max_t: R, from_camera: bool, c: &mut Counters) -> March<R> {
+        let mut cursor = self.sdf.start(from_camera);
         let mut t = R::of(0.0);
         for _ in 0..self.settings.max_steps {
-            let (dist, id) = self.sdf.nearest(o + d * t, c);
+            let (dist, id) = self.sdf.nearest(&mut cursor, o + d * t, t, c);
             c.steps += 1;
             if dist < self.eps {
                 return March::Hit { t, id };
@@ -106,13 +116,14 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
             Shadows::Soft { k } => Some(R::of(k)),
         };
         c.shadow_rays += 1;
+        let mut cursor = self.sdf.start(false);
         let mut t = R::of(0.0);
         let mut vis = R::of(1.0);
         for _ in 0..self.settings.max_steps {
             if t >= dist {
                 return vis;
             }
-            let (d, _) = self.sdf.nearest(q + l * t, c);
+            let (d, _) = self.sdf.nearest(&mut cursor, q + l * t, t, c);
             c.steps += 1;
             if d < self.eps {
                 return R::of(0.0);
@@ -131,7 +142,7 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
     /// Radiance arriving at `o` from direction `d` (unit); `depth` counts
     /// the reflections so far.
     pub fn radiance(&self, o: Vec3<R>, d: Vec3<R>, depth: u32, c: &mut Counters) -> Vec3<R> {
-        match self.march(o, d, R::of(self.settings.max_distance), c) {
+        match self.march(o, d, R::of(self.settings.max_distance), false, c) {
             March::Hit { t, id } => self.shade(o + d * t, d, id, depth, c),
             March::Miss | March::StepLimit => Vec3::of(self.settings.background.into()),
         }
@@ -155,8 +166,10 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
             let to_light = light_pos - p;
             let r = to_light.length();
             let l = to_light * (R::of(1.0) / r);
-            if n.dot(l) <= R::of(0.0) {
-                continue; // behind the surface: no light, no shadow ray
+            // Behind the surface: no light, no shadow ray. (A light exactly
+            // at p has no direction; `!(n·l > 0)` also skips its NaN.)
+            if !(n.dot(l) > R::of(0.0)) {
+                continue;
             }
             let to_light_q = light_pos - q;
             let dist_q = to_light_q.length();
@@ -188,14 +201,15 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
         let mut sum = Vec3::<R>::zero();
         let mut out = Pixel::default();
         let mut at_limit = false;
-        let inv_n = 1.0 / n as f64;
         for b in 0..n {
             for a in 0..n {
-                let u = R::of(x as f64 + (a as f64 + 0.5) * inv_n);
-                let v = R::of(y as f64 + (b as f64 + 0.5) * inv_n);
+                // Divided, not multiplied by 1/n: the middle sample of an odd
+                // n then sits exactly at the pixel centre.
+                let u = R::of(x as f64 + (a as f64 + 0.5) / n as f64);
+                let v = R::of(y as f64 + (b as f64 + 0.5) / n as f64);
                 let d = self.camera.direction(u, v);
                 px.primary_rays += 1;
-                let march = self.march(origin, d, max_t, &mut px);
+                let march = self.march(origin, d, max_t, true, &mut px);
                 let centre = n % 2 == 1 && a == n / 2 && b == n / 2;
                 match march {
                     March::Hit { t, id } => {
@@ -218,7 +232,7 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
             let half = R::of(0.5);
             let d = self.camera.direction(R::of(x as f64) + half, R::of(y as f64) + half);
             px.primary_rays += 1;
-            match self.march(origin, d, max_t, &mut px) {
+            match self.march(origin, d, max_t, true, &mut px) {
                 March::Hit { t, id } => self.record_aovs(&mut out, id, t, origin + d * t, d, &mut px),
                 March::StepLimit => at_limit = true,
                 March::Miss => {}

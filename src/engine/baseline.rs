@@ -79,7 +79,12 @@ impl<R: Real> ObjectList<R> {
 }
 
 impl<R: Scalar> SceneSdf<R> for ObjectList<R> {
-    fn nearest(&self, p: Vec3<R>, c: &mut Counters) -> (R, usize) {
+    /// The baseline remembers nothing between steps.
+    type Cursor = ();
+
+    fn start(&self, _from_camera: bool) {}
+
+    fn nearest(&self, _cursor: &mut (), p: Vec3<R>, _t: R, c: &mut Counters) -> (R, usize) {
         let mut best = (R::of(f64::INFINITY), usize::MAX);
         for (i, o) in self.objects.iter().enumerate() {
             let d = o.distance(p);

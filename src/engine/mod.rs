@@ -4,6 +4,7 @@
 //! An engine decides how the scene distance is evaluated and how pixels are
 //! scheduled; the shapes, camera and shading are shared by all of them.
 
+mod algorithmic;
 mod baseline;
 
 use crate::error::{Error, Result};
@@ -15,6 +16,7 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Instant;
 
+pub use algorithmic::Algorithmic;
 pub use baseline::Baseline;
 
 /// The number type the march and shading run in.
@@ -64,7 +66,7 @@ pub trait Engine: Sync {
 
 /// Every engine, in roadmap order.
 pub fn engines() -> &'static [&'static dyn Engine] {
-    &[&Baseline]
+    &[&Baseline, &Algorithmic]
 }
 
 pub fn by_name(name: &str) -> Result<&'static dyn Engine> {

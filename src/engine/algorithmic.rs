@@ -1,0 +1,124 @@
+//! The `algorithmic` engine: the SPHERE paper's closest-object cache.
+//!
+//! After a full evaluation at t₀ the engine keeps the closest object and the
+//! second-closest distance d₂. SDFs are 1-Lipschitz, so after travelling
+//! s = t − t₀ no other object can be nearer than d₂ − s. While the closest
+//! object's own distance stays below that (the paper's conditions (2)–(3)),
+//! it is the scene distance and only that one object is evaluated;
+//! otherwise all are evaluated again. The camera-origin evaluation is done
+//! once per frame, and identity rotations are skipped. Images equal the
+//! baseline's up to the rounding of the cache test.
+
+use super::{Engine, Job, Precision, render_rows};
+use crate::film::Image;
+use crate::instance::Instance;
+use crate::integrator::{SceneSdf, Tracer};
+use crate::real::Scalar;
+use crate::sdf::Shape;
+use crate::stats::Counters;
+use crate::vector::Vec3;
+
+pub struct Algorithmic;
+
+impl Engine for Algorithmic {
+    fn name(&self) -> &'static str {
+        "algorithmic"
+    }
+
+    fn summary(&self) -> &'static str {
+        "closest-object cache: evaluate only the nearest object while no other can be nearer"
+    }
+
+    fn render(&self, job: &Job) -> (Image, Counters) {
+        match job.precision {
+            Precision::F64 => render_in::<f64>(job),
+            Precision::F32 => render_in::<f32>(job),
+        }
+    }
+}
+
+fn render_in<R: Scalar>(job: &Job) -> (Image, Counters) {
+    let scene = CachedScene::<R>::new(job);
+    let tracer = Tracer::new(job.scene, job.settings, &scene);
+    render_rows(job, |x, y, c| tracer.pixel(x, y, c))
+}
+
+/// What a ray remembers from its last full evaluation.
+#[derive(Clone, Copy, Debug)]
+pub struct Cache<R> {
+    valid: bool,
+    closest: usize,
+    /// Second-smallest distance at the last full evaluation.
+    second: R,
+    /// t of the last full evaluation.
+    t_full: R,
+}
+
+impl<R: Scalar> Cache<R> {
+    fn empty() -> Self {
+        Cache { valid: false, closest: usize::MAX, second: R::of(f64::INFINITY), t_full: R::of(0.0) }
+    }
+}
+
+pub(crate) struct CachedScene<R> {
+    objects: Vec<Instance<Shape>>,
+    /// The full evaluation at the camera origin, shared by all camera rays.
+    at_camera: Cache<R>,
+}
+
+impl<R: Scalar> CachedScene<R> {
+    pub(crate) fn new(job: &Job) -> Self {
+        let conv = job.settings.rotation_convention;
+        let objects = job.scene.objects.iter().map(|o| Instance::skipping_identity(o.shape.clone(), o, conv)).collect();
+        let mut scene = CachedScene { objects, at_camera: Cache::empty() };
+        let mut cache = Cache::empty();
+        scene.full(&mut cache, Vec3::of(job.scene.camera.position), R::of(0.0), &mut Counters::default());
+        scene.at_camera = cache;
+        scene
+    }
+
+    /// Evaluates every object; refreshes the cache.
+    #[inline]
+    fn full(&self, cache: &mut Cache<R>, p: Vec3<R>, t: R, c: &mut Counters) -> (R, usize) {
+        let inf = R::of(f64::INFINITY);
+        let (mut first, mut second, mut closest) = (inf, inf, usize::MAX);
+        for (i, o) in self.objects.iter().enumerate() {
+            let d = o.distance(p);
+            if d < first {
+                second = first;
+                first = d;
+                closest = i;
+            } else if d < second {
+                second = d;
+            }
+        }
+        c.sdf_evals += self.objects.len() as u64;
+        *cache = Cache { valid: closest != usize::MAX, closest, second, t_full: t };
+        (first, closest)
+    }
+}
+
+impl<R: Scalar> SceneSdf<R> for CachedScene<R> {
+    type Cursor = Cache<R>;
+
+    fn start(&self, from_camera: bool) -> Cache<R> {
+        if from_camera { self.at_camera } else { Cache::empty() }
+    }
+
+    #[inline]
+    fn nearest(&self, cache: &mut Cache<R>, p: Vec3<R>, t: R, c: &mut Counters) -> (R, usize) {
+        if cache.valid {
+            let d = self.objects[cache.closest].distance(p);
+            c.sdf_evals += 1;
+            // Every other object is at least second − (t − t_full) away.
+            if d < cache.second - (t - cache.t_full) {
+                return (d, cache.closest);
+            }
+        }
+        self.full(cache, p, t, c)
+    }
+
+    fn object(&self, id: usize, p: Vec3<R>) -> R {
+        self.objects[id].distance(p)
+    }
+}
