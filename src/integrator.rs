@@ -168,7 +168,7 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
             let l = to_light * (R::of(1.0) / r);
             // Behind the surface: no light, no shadow ray. (A light exactly
             // at p has no direction; `!(n·l > 0)` also skips its NaN.)
-            if !(n.dot(l) > R::of(0.0)) {
+            if !n.dot(l).gt(R::of(0.0)) {
                 continue;
             }
             let to_light_q = light_pos - q;
