@@ -85,3 +85,28 @@ pub fn describe(scene: &Scene) -> String {
 fn v(p: DVec3) -> String {
     format!("({}, {}, {})", p.x, p.y, p.z)
 }
+
+/// Which SIMD path the `simd` engine takes on this CPU, and why.
+pub fn cpu() -> String {
+    let isa = crate::simd::Isa::choose();
+    let (f32s, f64s) = isa.lanes();
+    let mut features = Vec::new();
+    #[cfg(target_arch = "x86_64")]
+    for (name, present) in [
+        ("sse2", std::arch::is_x86_feature_detected!("sse2")),
+        ("avx2", std::arch::is_x86_feature_detected!("avx2")),
+        ("fma", std::arch::is_x86_feature_detected!("fma")),
+        ("avx512f", std::arch::is_x86_feature_detected!("avx512f")),
+        ("avx512vl", std::arch::is_x86_feature_detected!("avx512vl")),
+        ("avx512dq", std::arch::is_x86_feature_detected!("avx512dq")),
+    ] {
+        features.push(format!("{name}{}", if present { "" } else { " (absent)" }));
+    }
+    let forced = std::env::var("SPHERE_ISA").map(|v| format!(" (SPHERE_ISA={v})")).unwrap_or_default();
+    format!(
+        "simd path: {}{forced}\npacket lanes: {f32s} for f32, {f64s} for f64\ncpu features: {}\nthreads: {}\n",
+        isa.name(),
+        features.join(", "),
+        rayon::current_num_threads()
+    )
+}

@@ -24,6 +24,7 @@ pub mod scene;
 pub mod sdf;
 pub mod settings;
 pub mod shading;
+pub mod simd;
 pub mod stats;
 pub mod vector;
 

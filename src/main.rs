@@ -23,10 +23,14 @@ struct Cli {
 enum Command {
     /// Render a scene to a PNG, EXR or PPM image.
     Render(Box<RenderArgs>),
-    /// Describe what a scene contains.
+    /// Describe what a scene contains (or, with --cpu, which SIMD path runs).
     Info {
         /// The scene file (JSON).
-        scene: PathBuf,
+        #[arg(required_unless_present = "cpu")]
+        scene: Option<PathBuf>,
+        /// Print the instruction set the simd engine uses on this machine.
+        #[arg(long)]
+        cpu: bool,
     },
 }
 
@@ -92,7 +96,15 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render(*args),
-        Command::Info { scene } => Scene::load(&scene).map(|s| print!("{}", sphere::info::describe(&s))),
+        Command::Info { scene, cpu } => {
+            if cpu {
+                print!("{}", sphere::info::cpu());
+            }
+            match scene {
+                Some(path) => Scene::load(&path).map(|s| print!("{}", sphere::info::describe(&s))),
+                None => Ok(()),
+            }
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -6,6 +6,7 @@
 
 mod algorithmic;
 mod baseline;
+mod simd;
 
 use crate::error::{Error, Result};
 use crate::film::{Image, Pixel};
@@ -18,6 +19,7 @@ use std::time::Instant;
 
 pub use algorithmic::Algorithmic;
 pub use baseline::Baseline;
+pub use simd::Simd;
 
 /// The number type the march and shading run in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -66,7 +68,7 @@ pub trait Engine: Sync {
 
 /// Every engine, in roadmap order.
 pub fn engines() -> &'static [&'static dyn Engine] {
-    &[&Baseline, &Algorithmic]
+    &[&Baseline, &Algorithmic, &Simd]
 }
 
 pub fn by_name(name: &str) -> Result<&'static dyn Engine> {

@@ -1,0 +1,491 @@
+//! The `simd` engine: SIMD across rays.
+//!
+//! Rays travel in packets of `L::LANES` horizontally adjacent pixels; every
+//! step evaluates each object's SDF once for all lanes (the generic SDF code,
+//! instantiated for [`Lanes`](crate::simd::Lanes)). Objects are grouped by
+//! kind so that each group's loop is one straight-line kernel. Shadow and
+//! reflection rays are packets too: reflections are followed iteratively
+//! with a per-lane throughput, which is the recursion of `docs/shading.md`
+//! unrolled. Lanes that are done (hit, missed, or padding past the row end)
+//! are masked off; a packet steps while any lane is active.
+//!
+//! Per lane, the arithmetic is that of the scalar engines, so images agree
+//! with `baseline` to rounding (and exactly where no tie or summation order
+//! differs).
+
+use super::{Engine, Job, Precision};
+use crate::camera::Camera;
+use crate::film::{Image, Pixel};
+use crate::instance::Instance;
+use crate::integrator::OFFSET_EPSILONS;
+use crate::real::Mask;
+use crate::scene::{Material, Scene};
+use crate::sdf::{BoxFrame, Cone, Cuboid, Mandelbulb, Octahedron, Plane, Sdf, Shape, Sphere, Torus};
+use crate::settings::{Settings, Shadows};
+use crate::shading;
+use crate::simd::{Isa, Packet, isa};
+use crate::stats::Counters;
+use crate::vector::Vec3;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU32, Ordering};
+
+pub struct Simd;
+
+impl Engine for Simd {
+    fn name(&self) -> &'static str {
+        "simd"
+    }
+
+    fn summary(&self) -> &'static str {
+        "packets of rays on SIMD lanes (AVX-512, AVX2 or portable, chosen at run time)"
+    }
+
+    fn render(&self, job: &Job) -> (Image, Counters) {
+        render_with(job, Isa::choose())
+    }
+}
+
+/// Renders with the lanes of `isa`, one row per task.
+pub(crate) fn render_with(job: &Job, isa: Isa) -> (Image, Counters) {
+    let tracer = PacketTracer::new(job.scene, job.settings);
+    let w = job.settings.width;
+    let mut image = Image::new(w, job.settings.height);
+    let done = AtomicU32::new(0);
+    let counters = image
+        .pixels
+        .par_chunks_mut(w as usize)
+        .with_max_len(1)
+        .enumerate()
+        .map(|(y, row)| {
+            let c = match job.precision {
+                Precision::F32 => isa::row_f32(isa, &tracer, y as u32, row),
+                Precision::F64 => isa::row_f64(isa, &tracer, y as u32, row),
+            };
+            (job.progress)(done.fetch_add(1, Ordering::Relaxed) + 1);
+            c
+        })
+        .reduce(Counters::default, |mut a, b| {
+            a += b;
+            a
+        });
+    (image, counters)
+}
+
+/// The objects of one kind, with their indices in the scene.
+struct Group<S> {
+    items: Vec<(Instance<S>, f64)>,
+}
+
+impl<S: Sdf + Clone> Group<S> {
+    fn new(scene: &Scene, settings: &Settings, pick: impl Fn(&Shape) -> Option<&S>) -> Self {
+        let conv = settings.rotation_convention;
+        let items = scene
+            .objects
+            .iter()
+            .enumerate()
+            .filter_map(|(i, o)| pick(&o.shape).map(|s| (Instance::skipping_identity(s.clone(), o, conv), i as f64)))
+            .collect();
+        Group { items }
+    }
+
+    /// Folds this group into the running nearest distance and object id.
+    #[inline(always)]
+    fn fold<L: Packet>(&self, p: Vec3<L>, best: &mut L, id: &mut L) {
+        for (inst, i) in &self.items {
+            let d = inst.distance(p);
+            let nearer = d.lt(*best);
+            *best = L::select(nearer, d, *best);
+            *id = L::select(nearer, L::of(*i), *id);
+        }
+    }
+}
+
+/// How a packet march ended, per lane.
+struct March<L: Packet> {
+    t: L,
+    id: L,
+    hit: L::Mask,
+    at_limit: L::Mask,
+}
+
+pub(crate) struct PacketTracer<'a> {
+    settings: &'a Settings,
+    spheres: Group<Sphere>,
+    planes: Group<Plane>,
+    boxes: Group<Cuboid>,
+    tori: Group<Torus>,
+    cones: Group<Cone>,
+    octahedra: Group<Octahedron>,
+    frames: Group<BoxFrame>,
+    bulbs: Group<Mandelbulb>,
+    /// All objects by index, for normals.
+    objects: Vec<Instance<Shape>>,
+    materials: Vec<Material>,
+    lights: Vec<(glam::DVec3, glam::DVec3)>,
+    camera: Camera,
+}
+
+macro_rules! group {
+    ($scene:expr, $settings:expr, $variant:ident) => {
+        Group::new($scene, $settings, |s| if let Shape::$variant(x) = s { Some(x) } else { None })
+    };
+}
+
+impl<'a> PacketTracer<'a> {
+    pub(crate) fn new(scene: &Scene, settings: &'a Settings) -> Self {
+        let conv = settings.rotation_convention;
+        PacketTracer {
+            settings,
+            spheres: group!(scene, settings, Sphere),
+            planes: group!(scene, settings, Plane),
+            boxes: group!(scene, settings, Box),
+            tori: group!(scene, settings, Torus),
+            cones: group!(scene, settings, Cone),
+            octahedra: group!(scene, settings, Octahedron),
+            frames: group!(scene, settings, BoxFrame),
+            bulbs: group!(scene, settings, Mandelbulb),
+            objects: scene.objects.iter().map(|o| Instance::skipping_identity(o.shape.clone(), o, conv)).collect(),
+            materials: scene.objects.iter().map(|o| o.material.clone()).collect(),
+            lights: scene.lights.iter().map(|l| (l.position, l.emission)).collect(),
+            camera: Camera::new(&scene.camera, conv, settings.width, settings.height),
+        }
+    }
+
+    /// Scene distance and nearest object id (−1 for none), per lane.
+    #[inline(always)]
+    fn nearest<L: Packet>(&self, p: Vec3<L>) -> (L, L) {
+        let mut best = L::of(f64::INFINITY);
+        let mut id = L::of(-1.0);
+        self.planes.fold(p, &mut best, &mut id);
+        self.spheres.fold(p, &mut best, &mut id);
+        self.boxes.fold(p, &mut best, &mut id);
+        self.tori.fold(p, &mut best, &mut id);
+        self.cones.fold(p, &mut best, &mut id);
+        self.octahedra.fold(p, &mut best, &mut id);
+        self.frames.fold(p, &mut best, &mut id);
+        self.bulbs.fold(p, &mut best, &mut id);
+        (best, id)
+    }
+
+    /// Sphere tracing for the active lanes; `steps` counts each lane's steps.
+    #[inline(always)]
+    fn march<L: Packet>(&self, o: Vec3<L>, d: Vec3<L>, mut active: L::Mask, steps: &mut L) -> March<L> {
+        let eps = L::of(self.settings.epsilon);
+        let max_t = L::of(self.settings.max_distance);
+        let (zero, one) = (L::of(0.0), L::of(1.0));
+        let mut t = zero;
+        let mut id = L::of(-1.0);
+        let mut hit = L::mask_from_fn(|_| false);
+        for _ in 0..self.settings.max_steps {
+            if !active.any() {
+                break;
+            }
+            let (dist, nearest) = self.nearest(o + d * t);
+            *steps += L::select(active, one, zero);
+            let arrived = active & dist.lt(eps);
+            hit = hit | arrived;
+            id = L::select(arrived, nearest, id);
+            active = active & !arrived;
+            t = L::select(active, t + dist, t);
+            active = active & !t.gt(max_t);
+        }
+        March { t, id, hit, at_limit: active }
+    }
+
+    /// Unit normals (facing the rays) of each lane's hit object at `p`.
+    #[inline(always)]
+    fn normals<L: Packet>(&self, p: Vec3<L>, d: Vec3<L>, id: L, hit: L::Mask) -> Vec3<L> {
+        let zero = L::of(0.0);
+        let h = L::of(self.settings.epsilon);
+        let dx = Vec3::new(h, zero, zero);
+        let dy = Vec3::new(zero, h, zero);
+        let dz = Vec3::new(zero, zero, h);
+        let mut g = Vec3::<L>::zero();
+        // Each distinct object among the lanes is evaluated once for all of
+        // them; lanes keep the gradient of their own object.
+        let mut todo = hit;
+        while todo.any() {
+            let lane = (0..L::LANES).find(|&i| L::mask_lane(todo, i)).expect("a lane is set");
+            let obj = id.lane(lane);
+            let mine = todo & id.ge(L::of(obj)) & id.le(L::of(obj));
+            let o = &self.objects[obj as usize];
+            let f = |q: Vec3<L>| o.distance(q);
+            let grad = Vec3::new(f(p + dx) - f(p - dx), f(p + dy) - f(p - dy), f(p + dz) - f(p - dz));
+            g = Vec3::select(mine, grad, g);
+            todo = todo & !mine;
+        }
+        let len = g.length();
+        let ok = hit & len.gt(zero) & len.lt(L::of(f64::INFINITY));
+        let n = Vec3::select(ok, g * (L::of(1.0) / L::select(ok, len, L::of(1.0))), Vec3::zero());
+        Vec3::select(n.dot(d).gt(zero), -n, n)
+    }
+
+    /// Light arriving along `l` over `dist` from `q`, per lane (1 = all).
+    #[inline(always)]
+    fn visibility<L: Packet>(
+        &self,
+        q: Vec3<L>,
+        l: Vec3<L>,
+        dist: L,
+        mut active: L::Mask,
+        px: &mut PacketCounts<L>,
+    ) -> L {
+        let (zero, one) = (L::of(0.0), L::of(1.0));
+        let k = match self.settings.shadows {
+            Shadows::None => return one,
+            Shadows::Hard => None,
+            Shadows::Soft { k } => Some(L::of(k)),
+        };
+        px.counters.shadow_rays += count::<L>(active);
+        let eps = L::of(self.settings.epsilon);
+        let mut t = zero;
+        let mut vis = one;
+        for _ in 0..self.settings.max_steps {
+            active = active & t.lt(dist);
+            if !active.any() {
+                return vis;
+            }
+            let (d, _) = self.nearest(q + l * t);
+            px.steps += L::select(active, one, zero);
+            let blocked = active & d.lt(eps);
+            vis = L::select(blocked, zero, vis);
+            active = active & !blocked;
+            if let Some(k) = k {
+                let penumbra = active & t.gt(zero);
+                vis = L::select(penumbra, vis.min(k * d / L::select(penumbra, t, one)), vis);
+            }
+            t = L::select(active, t + d, t);
+        }
+        px.counters.rays_at_step_limit += count::<L>(active);
+        vis
+    }
+
+    /// Material values of each hit lane (zero elsewhere).
+    #[inline(always)]
+    fn gather<L: Packet>(&self, id: L, hit: L::Mask, f: impl Fn(&Material) -> f64) -> L {
+        L::from_fn(|i| if L::mask_lane(hit, i) { f(&self.materials[id.lane(i) as usize]) } else { 0.0 })
+    }
+
+    /// Direct light at the hit lanes: ambient plus Phong for every light.
+    #[inline(always)]
+    fn local<L: Packet>(&self, surface: &Surface<L>, px: &mut PacketCounts<L>) -> Vec3<L> {
+        let Surface { p, n, d, id, hit } = *surface;
+        let s = self.settings;
+        let zero = L::of(0.0);
+        let albedo = Vec3::new(
+            self.gather(id, hit, |m| m.color.x),
+            self.gather(id, hit, |m| m.color.y),
+            self.gather(id, hit, |m| m.color.z),
+        );
+        let shininess = self.gather(id, hit, |m| m.shininess);
+        let v = -d;
+        let q = p + n * L::of(s.epsilon * OFFSET_EPSILONS);
+        let mut color = albedo * L::of(s.ambient);
+        for &(light_pos, emission) in &self.lights {
+            let to_light = Vec3::of(light_pos) - p;
+            let r = to_light.length();
+            let l = to_light * (L::of(1.0) / r);
+            let lit = hit & n.dot(l).gt(zero);
+            if !lit.any() {
+                continue;
+            }
+            let to_light_q = Vec3::of(light_pos) - q;
+            let dist_q = to_light_q.length();
+            let vis = self.visibility(q, to_light_q * (L::of(1.0) / dist_q), dist_q, lit, px);
+            let lit = lit & vis.gt(zero);
+            let response = shading::phong(n, l, v, albedo, L::of(s.specular), shininess);
+            let add = Vec3::of(emission).mul_elem(response) * (shading::falloff(s.falloff, r) * vis);
+            color = Vec3::select(lit, color + add, color);
+        }
+        color
+    }
+
+    /// One packet of camera rays: radiance, and the march of the first
+    /// segment (for the AOVs).
+    #[inline(always)]
+    fn radiance<L: Packet>(
+        &self,
+        d: Vec3<L>,
+        active: L::Mask,
+        px: &mut PacketCounts<L>,
+    ) -> (Vec3<L>, March<L>, Vec3<L>) {
+        let s = self.settings;
+        let zero = L::of(0.0);
+        let background = Vec3::<L>::of(s.background.into());
+        let mut o = Vec3::<L>::of(self.camera.origin);
+        let mut d = d;
+        let mut active = active;
+        let mut throughput = L::of(1.0);
+        let mut total = Vec3::<L>::zero();
+        let mut first: Option<(March<L>, Vec3<L>)> = None;
+        for depth in 0..=s.max_depth {
+            let m = self.march(o, d, active, &mut px.steps);
+            px.counters.rays_at_step_limit += count::<L>(m.at_limit);
+            let missed = active & !m.hit;
+            total = Vec3::select(missed, total + background * throughput, total);
+            let hit = m.hit;
+            let p = o + d * m.t;
+            let n = if hit.any() { self.normals(p, d, m.id, hit) } else { Vec3::zero() };
+            let keep = first.is_none();
+            px.counters.sdf_evals += 6 * count::<L>(hit);
+            if hit.any() {
+                let local = self.local(&Surface { p, n, d, id: m.id, hit }, px);
+                let reflection = self.gather(m.id, hit, |mat| mat.reflection);
+                total = Vec3::select(hit, total + local * (throughput * (L::of(1.0) - reflection)), total);
+                throughput *= reflection;
+                active = if depth < s.max_depth { hit & reflection.gt(zero) } else { L::mask_from_fn(|_| false) };
+                px.counters.reflection_rays += count::<L>(active);
+                o = p + n * L::of(s.epsilon * OFFSET_EPSILONS);
+                d = d.reflect(n);
+            } else {
+                active = L::mask_from_fn(|_| false);
+            }
+            if keep {
+                first = Some((m, n));
+            }
+            if !active.any() {
+                break;
+            }
+        }
+        let (m, n) = first.expect("the first march always runs");
+        (total, m, n)
+    }
+}
+
+/// The hit points of a packet: position, facing normal, incoming direction,
+/// object id, and which lanes hit.
+#[derive(Clone, Copy)]
+struct Surface<L: Packet> {
+    p: Vec3<L>,
+    n: Vec3<L>,
+    d: Vec3<L>,
+    id: L,
+    hit: L::Mask,
+}
+
+/// Work counted per lane during one packet (steps) and per packet (the rest).
+struct PacketCounts<L> {
+    steps: L,
+    counters: Counters,
+}
+
+/// Number of set lanes.
+#[inline(always)]
+fn count<L: Packet>(m: L::Mask) -> u64 {
+    (0..L::LANES).filter(|&i| L::mask_lane(m, i)).count() as u64
+}
+
+impl isa::RowKernel for PacketTracer<'_> {
+    #[inline(always)]
+    fn row<L: Packet>(&self, y: u32, out: &mut [Pixel]) -> Counters {
+        let s = self.settings;
+        let n = s.spp;
+        let width = out.len();
+        let mut counters = Counters::default();
+        for x0 in (0..width).step_by(L::LANES) {
+            let live = L::mask_from_fn(|i| x0 + i < width);
+            let xs = L::from_fn(|i| (x0 + i) as f64);
+            let mut px = PacketCounts { steps: L::of(0.0), counters: Counters::default() };
+            let mut sum = Vec3::<L>::zero();
+            let mut at_limit = L::mask_from_fn(|_| false);
+            let mut aov: Option<(March<L>, Vec3<L>)> = None;
+            for b in 0..n {
+                for a in 0..n {
+                    // The film position in f64, rounded once, as the scalar
+                    // engines compute it.
+                    let u = L::from_fn(|i| (x0 + i) as f64 + (a as f64 + 0.5) / n as f64);
+                    let v = L::of(y as f64 + (b as f64 + 0.5) / n as f64);
+                    let d = self.camera.direction(u, v);
+                    px.counters.primary_rays += count::<L>(live);
+                    let (radiance, m, normal) = self.radiance(d, live, &mut px);
+                    at_limit = at_limit | m.at_limit;
+                    sum = sum + radiance;
+                    if n % 2 == 1 && a == n / 2 && b == n / 2 {
+                        aov = Some((m, normal));
+                    }
+                }
+            }
+            if aov.is_none() {
+                // Even spp: one more ray through the pixel centres, unshaded.
+                let d = self.camera.direction(xs + L::of(0.5), L::of(y as f64 + 0.5));
+                px.counters.primary_rays += count::<L>(live);
+                let m = self.march(Vec3::of(self.camera.origin), d, live, &mut px.steps);
+                px.counters.rays_at_step_limit += count::<L>(m.at_limit);
+                at_limit = at_limit | m.at_limit;
+                let p = Vec3::of(self.camera.origin) + d * m.t;
+                let normal = if m.hit.any() { self.normals(p, d, m.id, m.hit) } else { Vec3::zero() };
+                px.counters.sdf_evals += 6 * count::<L>(m.hit);
+                aov = Some((m, normal));
+            }
+            let (m, normal) = aov.expect("set above");
+            let mean = sum * L::of(1.0 / (n * n) as f64);
+            for i in 0..L::LANES.min(width - x0) {
+                let hit = L::mask_lane(m.hit, i);
+                out[x0 + i] = Pixel {
+                    rgb: [mean.x.lane(i) as f32, mean.y.lane(i) as f32, mean.z.lane(i) as f32],
+                    depth: if hit { m.t.lane(i) as f32 } else { f32::INFINITY },
+                    normal: if hit {
+                        [normal.x.lane(i) as f32, normal.y.lane(i) as f32, normal.z.lane(i) as f32]
+                    } else {
+                        [0.0; 3]
+                    },
+                    object_id: if hit { m.id.lane(i) as f32 } else { Pixel::MISS_ID },
+                    steps: px.steps.lane(i) as f32,
+                };
+            }
+            let steps = px.steps.sum() as u64;
+            px.counters.steps += steps;
+            px.counters.sdf_evals += steps * self.objects.len() as u64;
+            px.counters.pixels_at_step_limit += count::<L>(at_limit & live);
+            counters += px.counters;
+        }
+        counters
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::{Baseline, Engine};
+
+    /// Same hits, depths, normals, ids and step counts; radiance equal up to
+    /// `rel` (reflections are summed iteratively here and recursively in the
+    /// scalar integrator, which can round the last bit differently).
+    fn assert_same(a: &Image, b: &Image, rel: f32, what: &str) {
+        let close = |p: &Pixel, q: &Pixel| {
+            let rgb = p.rgb.iter().zip(&q.rgb).all(|(x, y)| (x - y).abs() <= rel * x.abs().max(y.abs()));
+            rgb && p.depth == q.depth && p.normal == q.normal && p.object_id == q.object_id && p.steps == q.steps
+        };
+        let differ = a.pixels.iter().zip(&b.pixels).filter(|(p, q)| !close(p, q)).count();
+        if let Some((p, q)) = a.pixels.iter().zip(&b.pixels).find(|(p, q)| !close(p, q)) {
+            eprintln!("{what}: first difference {p:?} vs {q:?}");
+        }
+        assert_eq!(differ, 0, "{what}: {differ} of {} pixels differ", a.pixels.len());
+    }
+
+    /// Every instruction set this CPU has renders the baseline's image, in
+    /// f64 and in f32, to the last bit but for the order of one sum: lane
+    /// arithmetic is the scalar arithmetic.
+    #[test]
+    fn every_isa_matches_the_scalar_engines() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/showcase.json");
+        let scene = Scene::load(&path).unwrap();
+        // 37 columns: packets of every width end in a partial packet.
+        let settings = Settings { width: 37, height: 21, spp: 3, ..scene.settings.clone() };
+        let job = |precision| Job { scene: &scene, settings: &settings, precision, progress: &|_| {} };
+        let (base64, base_counts) = Baseline.render(&job(Precision::F64));
+        let mut f32_images = Vec::new();
+        for name in ["portable", "avx2", "avx512"] {
+            let Some(isa) = Isa::by_name(name) else { continue };
+            let (img, counts) = render_with(&job(Precision::F64), isa);
+            assert_same(&img, &base64, 1e-12, &format!("{name} f64 vs baseline f64"));
+            assert_eq!(counts.steps, base_counts.steps, "{name}: march steps differ");
+            assert_eq!(counts.rays(), base_counts.rays(), "{name}: ray counts differ");
+            f32_images.push((name, render_with(&job(Precision::F32), isa).0));
+        }
+        let (base_f32, _) = Baseline.render(&job(Precision::F32));
+        for (name, img) in &f32_images {
+            assert_same(img, &base_f32, 1e-6, &format!("{name} f32 vs baseline f32"));
+        }
+    }
+}

@@ -1,0 +1,256 @@
+//! `Lanes<T, N>`: N numbers side by side, one per ray of a packet.
+//!
+//! Every operation is a plain loop over a fixed-size array. Compiled inside a
+//! function with AVX2 or AVX-512 enabled (see `isa.rs`), LLVM turns each loop
+//! into one or a few vector instructions; compiled without, it is portable
+//! scalar (or SSE2) code. So the SDFs and shading formulas, written once over
+//! [`Real`], run on packets with no intrinsics and no `unsafe` here.
+//!
+//! Arithmetic is the same IEEE operation per lane as in the scalar types (no
+//! fused multiply-add), so a lane computes bit for bit what `f32`/`f64`
+//! compute: packet engines can agree exactly with the scalar ones.
+
+use crate::real::{Mask, Real};
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
+
+/// N lanes of `T` (`f32` or `f64`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub struct Lanes<T, const N: usize>(pub [T; N]);
+
+/// A lane mask: all bits set (−1) where true, 0 where false, in an integer as
+/// wide as the float lanes, which is what vector compares produce.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub struct LaneMask<M, const N: usize>(pub [M; N]);
+
+/// What the packet engines need beyond [`Real`]: per-lane access.
+pub trait Packet: Real {
+    const LANES: usize;
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
+    fn lane(self, i: usize) -> f64;
+    fn mask_lane(m: Self::Mask, i: usize) -> bool;
+    fn mask_from_fn(f: impl FnMut(usize) -> bool) -> Self::Mask;
+    /// Sum of all lanes.
+    fn sum(self) -> f64 {
+        (0..Self::LANES).map(|i| self.lane(i)).sum()
+    }
+}
+
+macro_rules! lanes_impl {
+    ($t:ty, $m:ty) => {
+        impl<const N: usize> Mask for LaneMask<$m, N> {
+            #[inline(always)]
+            fn any(self) -> bool {
+                // An OR-reduction rather than an early-exit search: it
+                // vectorises.
+                self.0.iter().fold(0, |a, &b| a | b) != 0
+            }
+            #[inline(always)]
+            fn all(self) -> bool {
+                self.0.iter().fold(-1, |a, &b| a & b) != 0
+            }
+        }
+
+        impl<const N: usize> BitAnd for LaneMask<$m, N> {
+            type Output = Self;
+            #[inline(always)]
+            fn bitand(self, o: Self) -> Self {
+                LaneMask(std::array::from_fn(|i| self.0[i] & o.0[i]))
+            }
+        }
+
+        impl<const N: usize> BitOr for LaneMask<$m, N> {
+            type Output = Self;
+            #[inline(always)]
+            fn bitor(self, o: Self) -> Self {
+                LaneMask(std::array::from_fn(|i| self.0[i] | o.0[i]))
+            }
+        }
+
+        impl<const N: usize> Not for LaneMask<$m, N> {
+            type Output = Self;
+            #[inline(always)]
+            fn not(self) -> Self {
+                LaneMask(std::array::from_fn(|i| !self.0[i]))
+            }
+        }
+
+        lanes_impl!(@binop $t, Add, add, AddAssign, add_assign, +);
+        lanes_impl!(@binop $t, Sub, sub, SubAssign, sub_assign, -);
+        lanes_impl!(@binop $t, Mul, mul, MulAssign, mul_assign, *);
+
+        impl<const N: usize> Div for Lanes<$t, N> {
+            type Output = Self;
+            #[inline(always)]
+            fn div(self, o: Self) -> Self {
+                Lanes(std::array::from_fn(|i| self.0[i] / o.0[i]))
+            }
+        }
+
+        impl<const N: usize> Neg for Lanes<$t, N> {
+            type Output = Self;
+            #[inline(always)]
+            fn neg(self) -> Self {
+                Lanes(std::array::from_fn(|i| -self.0[i]))
+            }
+        }
+
+        impl<const N: usize> Real for Lanes<$t, N> {
+            type Mask = LaneMask<$m, N>;
+            #[inline(always)]
+            fn of(v: f64) -> Self {
+                Lanes([v as $t; N])
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                self.map(<$t>::sqrt)
+            }
+            #[inline(always)]
+            fn abs(self) -> Self {
+                self.map(<$t>::abs)
+            }
+            #[inline(always)]
+            fn min(self, o: Self) -> Self {
+                Lanes(std::array::from_fn(|i| if self.0[i] < o.0[i] { self.0[i] } else { o.0[i] }))
+            }
+            #[inline(always)]
+            fn max(self, o: Self) -> Self {
+                Lanes(std::array::from_fn(|i| if self.0[i] > o.0[i] { self.0[i] } else { o.0[i] }))
+            }
+            #[inline(always)]
+            fn sin(self) -> Self {
+                self.map(<$t>::sin)
+            }
+            #[inline(always)]
+            fn cos(self) -> Self {
+                self.map(<$t>::cos)
+            }
+            #[inline(always)]
+            fn acos(self) -> Self {
+                self.map(<$t>::acos)
+            }
+            #[inline(always)]
+            fn atan2(self, x: Self) -> Self {
+                Lanes(std::array::from_fn(|i| self.0[i].atan2(x.0[i])))
+            }
+            #[inline(always)]
+            fn powf(self, e: Self) -> Self {
+                Lanes(std::array::from_fn(|i| self.0[i].powf(e.0[i])))
+            }
+            #[inline(always)]
+            fn ln(self) -> Self {
+                self.map(<$t>::ln)
+            }
+            #[inline(always)]
+            fn tan(self) -> Self {
+                self.map(<$t>::tan)
+            }
+            #[inline(always)]
+            fn lt(self, o: Self) -> Self::Mask {
+                LaneMask(std::array::from_fn(|i| -((self.0[i] < o.0[i]) as $m)))
+            }
+            #[inline(always)]
+            fn le(self, o: Self) -> Self::Mask {
+                LaneMask(std::array::from_fn(|i| -((self.0[i] <= o.0[i]) as $m)))
+            }
+            #[inline(always)]
+            fn gt(self, o: Self) -> Self::Mask {
+                LaneMask(std::array::from_fn(|i| -((self.0[i] > o.0[i]) as $m)))
+            }
+            #[inline(always)]
+            fn ge(self, o: Self) -> Self::Mask {
+                LaneMask(std::array::from_fn(|i| -((self.0[i] >= o.0[i]) as $m)))
+            }
+            #[inline(always)]
+            fn select(m: Self::Mask, a: Self, b: Self) -> Self {
+                Lanes(std::array::from_fn(|i| if m.0[i] != 0 { a.0[i] } else { b.0[i] }))
+            }
+        }
+
+        impl<const N: usize> Packet for Lanes<$t, N> {
+            const LANES: usize = N;
+            #[inline(always)]
+            fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+                Lanes(std::array::from_fn(|i| f(i) as $t))
+            }
+            #[inline(always)]
+            fn lane(self, i: usize) -> f64 {
+                self.0[i] as f64
+            }
+            #[inline(always)]
+            fn mask_lane(m: Self::Mask, i: usize) -> bool {
+                m.0[i] != 0
+            }
+            #[inline(always)]
+            fn mask_from_fn(mut f: impl FnMut(usize) -> bool) -> Self::Mask {
+                LaneMask(std::array::from_fn(|i| -(f(i) as $m)))
+            }
+        }
+
+        impl<const N: usize> Lanes<$t, N> {
+            #[inline(always)]
+            fn map(self, f: impl Fn($t) -> $t) -> Self {
+                Lanes(std::array::from_fn(|i| f(self.0[i])))
+            }
+        }
+    };
+    (@binop $t:ty, $tr:ident, $f:ident, $tra:ident, $fa:ident, $op:tt) => {
+        impl<const N: usize> $tr for Lanes<$t, N> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, o: Self) -> Self {
+                Lanes(std::array::from_fn(|i| self.0[i] $op o.0[i]))
+            }
+        }
+        impl<const N: usize> $tra for Lanes<$t, N> {
+            #[inline(always)]
+            fn $fa(&mut self, o: Self) {
+                *self = *self $op o;
+            }
+        }
+    };
+}
+
+lanes_impl!(f32, i32);
+lanes_impl!(f64, i64);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sdf::{Cone, Octahedron, Sdf};
+    use crate::vector::Vec3;
+
+    #[test]
+    fn lanes_compute_what_scalars_compute() {
+        // The same SDFs, per lane, bit for bit.
+        let cone = Cone { bottom_radius: 1.0, top_radius: 0.4, half_height: 0.8 };
+        let octa = Octahedron { size: 1.3 };
+        let xs: [f64; 8] = [0.1, -1.7, 2.3, 0.0, 0.5, -0.25, 3.0, 1e-3];
+        let p = Vec3::new(
+            Lanes::<f32, 8>::from_fn(|i| xs[i]),
+            Lanes::from_fn(|i| xs[7 - i]),
+            Lanes::from_fn(|i| xs[(i + 3) % 8]),
+        );
+        let dc = cone.distance(p);
+        let dq = octa.distance(p);
+        for i in 0..8 {
+            let q = Vec3::new(xs[i] as f32, xs[7 - i] as f32, xs[(i + 3) % 8] as f32);
+            assert_eq!(dc.0[i], cone.distance(q));
+            assert_eq!(dq.0[i], octa.distance(q));
+        }
+    }
+
+    #[test]
+    fn masks() {
+        let a = Lanes::<f64, 4>([1.0, 2.0, 3.0, 4.0]);
+        let b = Lanes::<f64, 4>::of(2.5);
+        let m = a.lt(b);
+        assert_eq!(m.0, [-1, -1, 0, 0]);
+        assert!(m.any() && !m.all());
+        assert!((!m | m).all());
+        assert!(!(m & !m).any());
+        assert_eq!(Lanes::select(m, a, b).0, [1.0, 2.0, 2.5, 2.5]);
+        assert_eq!(a.sum(), 10.0);
+    }
+}

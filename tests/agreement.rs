@@ -1,0 +1,82 @@
+//! Every engine, in every precision, renders every scene in `scenes/` like
+//! the `baseline` engine in f64.
+//!
+//! f64 engines must agree on at least 99.9% of pixels within 1/255 (8-bit
+//! sRGB, per channel). f32 engines step in single precision, where marches
+//! stop at slightly different points; near silhouettes and shadow edges a
+//! pixel can then flip between objects. Their tolerance is measured (see
+//! F32_WITHIN_1 and F32_WITHIN_8) rather than assumed.
+
+use sphere::engine::{self, Precision};
+use sphere::{Image, RenderOptions, Scene, Settings, render};
+use std::path::PathBuf;
+
+/// f64 engines: share of pixels within 1/255 of the baseline.
+const F64_WITHIN_1: f64 = 0.999;
+/// f32 engines: shares of channel values within 1/255 and within 8/255 of
+/// the f64 baseline. First measurement (80x45, all scenes, 2026-12-12): worst
+/// 0.9992 within 1/255 (reflective) and 0.9996 within 8/255 (showcase); the
+/// bounds keep a margin of a few pixels. A wrong f32 path misses them by far.
+const F32_WITHIN_1: f64 = 0.995;
+const F32_WITHIN_8: f64 = 0.999;
+
+fn scenes() -> Vec<(String, Scene)> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .map(|p| (p.file_stem().unwrap().to_string_lossy().into_owned(), Scene::load(&p).unwrap()))
+        .collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v
+}
+
+fn render_with(scene: &Scene, engine: &str, precision: Precision) -> Image {
+    let settings = Settings { width: 80, height: 45, spp: 1, ..scene.settings.clone() };
+    let options = RenderOptions { engine: engine.into(), precision, threads: None };
+    render(scene, &settings, &options, &|_| {}).unwrap().image
+}
+
+/// Shares of channel values within 1/255 and 8/255, and the share of
+/// pixels whose centre ray hit another object (edges).
+fn compare(a: &Image, b: &Image) -> (f64, f64, f64) {
+    let (x, y) = (a.to_srgb8(1.0), b.to_srgb8(1.0));
+    let n = x.len() as f64;
+    let within = |tol: i32| x.iter().zip(&y).filter(|(p, q)| (**p as i32 - **q as i32).abs() <= tol).count() as f64 / n;
+    let edges = a.pixels.iter().zip(&b.pixels).filter(|(p, q)| p.object_id != q.object_id).count() as f64;
+    (within(1), within(8), edges / a.pixels.len() as f64)
+}
+
+#[test]
+fn engines_agree_with_the_baseline() {
+    let mut failures = Vec::new();
+    for (name, scene) in scenes() {
+        let reference = render_with(&scene, "baseline", Precision::F64);
+        for e in engine::engines() {
+            for precision in [Precision::F64, Precision::F32] {
+                if e.name() == "baseline" && precision == Precision::F64 {
+                    continue;
+                }
+                let image = render_with(&scene, e.name(), precision);
+                let (w1, w8, edges) = compare(&reference, &image);
+                println!(
+                    "{name:>13} {:>11} {}: within 1/255 {:.4}, within 8/255 {:.4}, other object hit {:.4}",
+                    e.name(),
+                    precision.name(),
+                    w1,
+                    w8,
+                    edges
+                );
+                let ok = match precision {
+                    Precision::F64 => w1 >= F64_WITHIN_1,
+                    Precision::F32 => w1 >= F32_WITHIN_1 && w8 >= F32_WITHIN_8,
+                };
+                if !ok {
+                    failures.push(format!("{name} {} {}: {w1:.4} / {w8:.4}", e.name(), precision.name()));
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "engines disagree with the baseline: {failures:#?}");
+}
