@@ -127,9 +127,10 @@ pub fn render(
 
 /// Renders row by row on the current thread pool, one row per task so that
 /// idle threads steal rows (row costs differ by orders of magnitude).
-pub(crate) fn render_rows<F>(job: &Job, pixel: F) -> (Image, Counters)
+/// `row(y, pixels)` fills one row and returns the work it did.
+pub(crate) fn render_by_rows<F>(job: &Job, row: F) -> (Image, Counters)
 where
-    F: Fn(u32, u32, &mut Counters) -> Pixel + Sync,
+    F: Fn(u32, &mut [Pixel]) -> Counters + Sync,
 {
     let (w, h) = (job.settings.width, job.settings.height);
     let mut image = Image::new(w, h);
@@ -139,11 +140,8 @@ where
         .par_chunks_mut(w as usize)
         .with_max_len(1)
         .enumerate()
-        .map(|(y, row)| {
-            let mut c = Counters::default();
-            for (x, out) in row.iter_mut().enumerate() {
-                *out = pixel(x as u32, y as u32, &mut c);
-            }
+        .map(|(y, pixels)| {
+            let c = row(y as u32, pixels);
             (job.progress)(done.fetch_add(1, Ordering::Relaxed) + 1);
             c
         })
@@ -152,4 +150,18 @@ where
             a
         });
     (image, counters)
+}
+
+/// [`render_by_rows`] for engines that compute one pixel at a time.
+pub(crate) fn render_rows<F>(job: &Job, pixel: F) -> (Image, Counters)
+where
+    F: Fn(u32, u32, &mut Counters) -> Pixel + Sync,
+{
+    render_by_rows(job, |y, pixels| {
+        let mut c = Counters::default();
+        for (x, out) in pixels.iter_mut().enumerate() {
+            *out = pixel(x as u32, y, &mut c);
+        }
+        c
+    })
 }

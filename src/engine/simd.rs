@@ -13,7 +13,7 @@
 //! with `baseline` to rounding (and exactly where no tie or summation order
 //! differs).
 
-use super::{Engine, Job, Precision};
+use super::{Engine, Job, Precision, render_by_rows};
 use crate::camera::Camera;
 use crate::film::{Image, Pixel};
 use crate::instance::Instance;
@@ -26,8 +26,6 @@ use crate::shading;
 use crate::simd::{Isa, Packet, isa};
 use crate::stats::Counters;
 use crate::vector::Vec3;
-use rayon::prelude::*;
-use std::sync::atomic::{AtomicU32, Ordering};
 
 pub struct Simd;
 
@@ -48,27 +46,10 @@ impl Engine for Simd {
 /// Renders with the lanes of `isa`, one row per task.
 pub(crate) fn render_with(job: &Job, isa: Isa) -> (Image, Counters) {
     let tracer = PacketTracer::new(job.scene, job.settings);
-    let w = job.settings.width;
-    let mut image = Image::new(w, job.settings.height);
-    let done = AtomicU32::new(0);
-    let counters = image
-        .pixels
-        .par_chunks_mut(w as usize)
-        .with_max_len(1)
-        .enumerate()
-        .map(|(y, row)| {
-            let c = match job.precision {
-                Precision::F32 => isa::row_f32(isa, &tracer, y as u32, row),
-                Precision::F64 => isa::row_f64(isa, &tracer, y as u32, row),
-            };
-            (job.progress)(done.fetch_add(1, Ordering::Relaxed) + 1);
-            c
-        })
-        .reduce(Counters::default, |mut a, b| {
-            a += b;
-            a
-        });
-    (image, counters)
+    render_by_rows(job, |y, row| match job.precision {
+        Precision::F32 => isa::row_f32(isa, &tracer, y, row),
+        Precision::F64 => isa::row_f64(isa, &tracer, y, row),
+    })
 }
 
 /// The objects of one kind, with their indices in the scene.
