@@ -143,7 +143,11 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
     /// the reflections so far.
     pub fn radiance(&self, o: Vec3<R>, d: Vec3<R>, depth: u32, c: &mut Counters) -> Vec3<R> {
         match self.march(o, d, R::of(self.settings.max_distance), false, c) {
-            March::Hit { t, id } => self.shade(o + d * t, d, id, depth, c),
+            March::Hit { t, id } => {
+                let p = o + d * t;
+                let n = self.facing_normal(id, p, d, c);
+                self.shade(p, n, d, id, depth, c)
+            }
             March::Miss | March::StepLimit => Vec3::of(self.settings.background.into()),
         }
     }
@@ -154,9 +158,9 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
         if n.dot(d) > R::of(0.0) { -n } else { n }
     }
 
-    fn shade(&self, p: Vec3<R>, d: Vec3<R>, id: usize, depth: u32, c: &mut Counters) -> Vec3<R> {
+    /// Radiance leaving hit point `p` (facing normal `n`) towards −`d`.
+    fn shade(&self, p: Vec3<R>, n: Vec3<R>, d: Vec3<R>, id: usize, depth: u32, c: &mut Counters) -> Vec3<R> {
         let s = self.settings;
-        let n = self.facing_normal(id, p, d, c);
         let material = &self.materials[id];
         let albedo = Vec3::of(material.color);
         let v = -d;
@@ -214,10 +218,11 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
                 match march {
                     March::Hit { t, id } => {
                         let p = origin + d * t;
+                        let normal = self.facing_normal(id, p, d, &mut px);
                         if centre {
-                            self.record_aovs(&mut out, id, t, p, d, &mut px);
+                            record_aovs(&mut out, id, t, normal);
                         }
-                        sum = sum + self.shade(p, d, id, 0, &mut px);
+                        sum = sum + self.shade(p, normal, d, id, 0, &mut px);
                     }
                     March::Miss => sum = sum + Vec3::of(self.settings.background.into()),
                     March::StepLimit => {
@@ -233,7 +238,10 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
             let d = self.camera.direction(R::of(x as f64) + half, R::of(y as f64) + half);
             px.primary_rays += 1;
             match self.march(origin, d, max_t, true, &mut px) {
-                March::Hit { t, id } => self.record_aovs(&mut out, id, t, origin + d * t, d, &mut px),
+                March::Hit { t, id } => {
+                    let normal = self.facing_normal(id, origin + d * t, d, &mut px);
+                    record_aovs(&mut out, id, t, normal);
+                }
                 March::StepLimit => at_limit = true,
                 March::Miss => {}
             }
@@ -245,11 +253,11 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
         *c += px;
         out
     }
+}
 
-    fn record_aovs(&self, out: &mut Pixel, id: usize, t: R, p: Vec3<R>, d: Vec3<R>, c: &mut Counters) {
-        let n = self.facing_normal(id, p, d, c);
-        out.depth = t.to_f64() as f32;
-        out.normal = [n.x.to_f64() as f32, n.y.to_f64() as f32, n.z.to_f64() as f32];
-        out.object_id = id as f32;
-    }
+/// Writes the centre ray's AOVs: depth, facing normal and object id.
+fn record_aovs<R: Scalar>(out: &mut Pixel, id: usize, t: R, n: Vec3<R>) {
+    out.depth = t.to_f64() as f32;
+    out.normal = [n.x.to_f64() as f32, n.y.to_f64() as f32, n.z.to_f64() as f32];
+    out.object_id = id as f32;
 }
