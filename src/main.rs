@@ -61,6 +61,10 @@ struct RenderArgs {
     /// Print render statistics.
     #[arg(long)]
     stats: bool,
+    /// Evaluate every object at every step, even those no ray of a packet
+    /// can reach (the simd engine culls them by default).
+    #[arg(long)]
+    no_culling: bool,
     /// Rotation convention: "course" (default) or "sphere" (the C++ SPHERE tracer's).
     #[arg(long, value_parser = RotationConvention::NAMES)]
     rotation_convention: Option<String>,
@@ -131,6 +135,7 @@ fn render(args: RenderArgs) -> Result<(), Error> {
         engine: args.engine.clone(),
         precision: Precision::from_name(&args.precision).expect("clap checked the name"),
         threads: args.threads,
+        culling: !args.no_culling,
     };
 
     let rows = AtomicU32::new(0);

@@ -39,6 +39,11 @@ impl<R: Real> Vec3<R> {
     }
 
     #[inline(always)]
+    pub fn cross(self, o: Self) -> Self {
+        Vec3::new(self.y * o.z - self.z * o.y, self.z * o.x - self.x * o.z, self.x * o.y - self.y * o.x)
+    }
+
+    #[inline(always)]
     pub fn length_squared(self) -> R {
         self.dot(self)
     }

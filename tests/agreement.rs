@@ -34,7 +34,7 @@ fn scenes() -> Vec<(String, Scene)> {
 
 fn render_with(scene: &Scene, engine: &str, precision: Precision) -> Image {
     let settings = Settings { width: 80, height: 45, spp: 1, ..scene.settings.clone() };
-    let options = RenderOptions { engine: engine.into(), precision, threads: None };
+    let options = RenderOptions { engine: engine.into(), precision, threads: None, culling: true };
     render(scene, &settings, &options, &|_| {}).unwrap().image
 }
 

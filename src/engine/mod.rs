@@ -53,6 +53,10 @@ pub struct Job<'a> {
     pub scene: &'a Scene,
     pub settings: &'a Settings,
     pub precision: Precision,
+    /// Whether engines that can skip objects no ray of a packet reaches do
+    /// so (the image stays that of the full evaluation up to the last
+    /// steps of each march, see `docs/engines.md`).
+    pub culling: bool,
     /// Called with the number of rows finished so far (from any thread).
     pub progress: &'a (dyn Fn(u32) + Sync),
 }
@@ -87,11 +91,13 @@ pub struct RenderOptions {
     pub precision: Precision,
     /// Worker threads; `None` uses one per core.
     pub threads: Option<usize>,
+    /// Skip objects that no ray of a packet can reach (engines that cull).
+    pub culling: bool,
 }
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        RenderOptions { engine: "baseline".to_string(), precision: Precision::F64, threads: None }
+        RenderOptions { engine: "baseline".to_string(), precision: Precision::F64, threads: None, culling: true }
     }
 }
 
@@ -118,7 +124,7 @@ pub fn render(
         builder = builder.num_threads(n);
     }
     let pool = builder.build().map_err(|e| Error::Usage { message: format!("cannot start threads: {e}") })?;
-    let job = Job { scene, settings, precision: options.precision, progress };
+    let job = Job { scene, settings, precision: options.precision, culling: options.culling, progress };
     let start = Instant::now();
     let (image, counters) = pool.install(|| engine.render(&job));
     let stats = Stats { counters, wall_time: start.elapsed(), threads: pool.current_num_threads() };

@@ -26,6 +26,7 @@ use crate::shading;
 use crate::simd::{Isa, Packet, isa};
 use crate::stats::Counters;
 use crate::vector::Vec3;
+use glam::DVec3;
 
 pub struct Simd;
 
@@ -45,40 +46,153 @@ impl Engine for Simd {
 
 /// Renders with the lanes of `isa`, one row per task.
 pub(crate) fn render_with(job: &Job, isa: Isa) -> (Image, Counters) {
-    let tracer = PacketTracer::new(job.scene, job.settings);
+    let tracer = PacketTracer::new(job.scene, job.settings, job.culling);
     render_by_rows(job, |y, row| match job.precision {
         Precision::F32 => isa::row_f32(isa, &tracer, y, row),
         Precision::F64 => isa::row_f64(isa, &tracer, y, row),
     })
 }
 
-/// The objects of one kind, with their indices in the scene.
+/// The objects of one kind, with their indices in the scene and the bounds
+/// culling tests them by.
 struct Group<S> {
     items: Vec<(Instance<S>, f64)>,
+    bounds: Vec<Bound>,
 }
 
 impl<S: Sdf + Clone> Group<S> {
     fn new(scene: &Scene, settings: &Settings, pick: impl Fn(&Shape) -> Option<&S>) -> Self {
         let conv = settings.rotation_convention;
-        let items = scene
-            .objects
-            .iter()
-            .enumerate()
-            .filter_map(|(i, o)| pick(&o.shape).map(|s| (Instance::skipping_identity(s.clone(), o, conv), i as f64)))
-            .collect();
-        Group { items }
+        let mut items = Vec::new();
+        let mut bounds = Vec::new();
+        for (i, o) in scene.objects.iter().enumerate() {
+            if let Some(s) = pick(&o.shape) {
+                let inst = Instance::skipping_identity(s.clone(), o, conv);
+                bounds.push(Bound::of(&o.shape, &inst));
+                items.push((inst, i as f64));
+            }
+        }
+        Group { items, bounds }
     }
 
-    /// Folds this group into the running nearest distance and object id.
+    /// Folds the listed objects of this group into the running nearest
+    /// distance and object id.
     #[inline(always)]
-    fn fold<L: Packet>(&self, p: Vec3<L>, best: &mut L, id: &mut L) {
-        for (inst, i) in &self.items {
+    fn fold<L: Packet>(&self, list: &[u32], p: Vec3<L>, best: &mut L, id: &mut L) {
+        for &j in list {
+            let (inst, i) = &self.items[j as usize];
             let d = inst.distance(p);
             let nearer = d.lt(*best);
             *best = L::select(nearer, d, *best);
             *id = L::select(nearer, L::of(*i), *id);
         }
     }
+
+    /// Lists the objects of this group that some active ray of the packet
+    /// can reach within `t_max` (all of them without culling).
+    #[inline(always)]
+    fn select<L: Packet>(&self, rays: &Rays<L>, cull: Option<f64>, list: &mut Vec<u32>) {
+        list.clear();
+        match cull {
+            None => list.extend(0..self.items.len() as u32),
+            Some(margin) => {
+                for (j, b) in self.bounds.iter().enumerate() {
+                    if b.reached(rays, margin) {
+                        list.push(j as u32);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A conservative bound of one object: no point where its SDF is below the
+/// hit epsilon lies outside it.
+#[derive(Clone, Copy, Debug)]
+enum Bound {
+    /// A ball (the shape's bounding radius around its position; a
+    /// rotation about the position keeps it).
+    Ball { center: DVec3, radius: f64 },
+    /// A plane's positive side ends at `normal · p = offset` (world space).
+    HalfSpace { normal: DVec3, offset: f64 },
+}
+
+impl Bound {
+    fn of<S>(shape: &Shape, inst: &Instance<S>) -> Bound {
+        match (shape, shape.bounding_radius()) {
+            (Shape::Plane(plane), _) => {
+                // sdf(p) = n · M(p − c) − h = (Mᵀn) · p − ((Mᵀn) · c + h)
+                let normal = inst.to_local.map_or(plane.normal, |m| m.transpose() * plane.normal);
+                Bound::HalfSpace { normal, offset: normal.dot(inst.position) + plane.displacement }
+            }
+            // Outside its ball (plus a margin) the Mandelbulb's distance is
+            // the distance to that ball; inside, the estimator.
+            (Shape::Mandelbulb(_), Some(r)) => {
+                Bound::Ball { center: inst.position, radius: r + Mandelbulb::BOUND_MARGIN }
+            }
+            (_, Some(r)) => Bound::Ball { center: inst.position, radius: r },
+            (_, None) => unreachable!("only planes are unbounded"),
+        }
+    }
+
+    /// Whether some active ray of the packet comes within `margin` of this
+    /// bound before its `t_max`.
+    #[inline(always)]
+    fn reached<L: Packet>(&self, rays: &Rays<L>, margin: f64) -> bool {
+        let Rays { o, d, t_max, active } = *rays;
+        let zero = L::of(0.0);
+        match *self {
+            Bound::Ball { center, radius } => {
+                let r = L::of(radius + margin);
+                let oc = Vec3::<L>::of(center) - o;
+                // Distance along the ray to the closest approach, and the
+                // squared distance there (a cross product: no cancellation).
+                let b = oc.dot(d);
+                let perp = oc.cross(d).length_squared();
+                let closest = L::select(b.lt(zero), oc.length_squared(), perp);
+                // Entry into the ball after t_max: (b − t_max)² > r² − perp.
+                let late = (b - t_max).gt(zero) & (b - t_max).sq().gt(r * r - perp);
+                (active & closest.le(r * r) & !late).any()
+            }
+            Bound::HalfSpace { normal, offset } => {
+                let n = Vec3::<L>::of(normal);
+                let height = o.dot(n) - L::of(offset);
+                let approach = -d.dot(n);
+                let near = height.lt(L::of(margin));
+                // Reaching the plane within t_max: height ≤ approach · t_max.
+                let toward = approach.gt(zero) & (height - L::of(margin)).le(approach * t_max);
+                (active & (near | toward)).any()
+            }
+        }
+    }
+}
+
+/// A packet of rays to cull against: origins, unit directions, how far each
+/// may go, and which lanes are live.
+#[derive(Clone, Copy)]
+struct Rays<L: Packet> {
+    o: Vec3<L>,
+    d: Vec3<L>,
+    t_max: L,
+    active: L::Mask,
+}
+
+/// Per kind, the objects a packet of rays evaluates: scratch space reused
+/// from march to march (one per thread), so the render loop allocates
+/// nothing once it runs.
+#[derive(Default)]
+struct Candidates {
+    lists: [Vec<u32>; 8],
+}
+
+impl Candidates {
+    fn count(&self) -> u64 {
+        self.lists.iter().map(|l| l.len() as u64).sum()
+    }
+}
+
+thread_local! {
+    static CANDIDATES: std::cell::RefCell<Candidates> = std::cell::RefCell::default();
 }
 
 /// How a packet march ended, per lane.
@@ -102,8 +216,11 @@ pub(crate) struct PacketTracer<'a> {
     /// All objects by index, for normals.
     objects: Vec<Instance<Shape>>,
     materials: Vec<Material>,
-    lights: Vec<(glam::DVec3, glam::DVec3)>,
+    lights: Vec<(DVec3, DVec3)>,
     camera: Camera,
+    /// With culling, the slack added to every bound (see [`cull_margin`]);
+    /// `None` evaluates every object at every step.
+    cull: Option<f64>,
 }
 
 macro_rules! group {
@@ -113,9 +230,11 @@ macro_rules! group {
 }
 
 impl<'a> PacketTracer<'a> {
-    pub(crate) fn new(scene: &Scene, settings: &'a Settings) -> Self {
+    pub(crate) fn new(scene: &Scene, settings: &'a Settings, culling: bool) -> Self {
         let conv = settings.rotation_convention;
+        let camera = Camera::new(&scene.camera, conv, settings.width, settings.height);
         PacketTracer {
+            cull: culling.then(|| cull_margin(scene, settings, camera.origin)),
             settings,
             spheres: group!(scene, settings, Sphere),
             planes: group!(scene, settings, Plane),
@@ -128,32 +247,51 @@ impl<'a> PacketTracer<'a> {
             objects: scene.objects.iter().map(|o| Instance::skipping_identity(o.shape.clone(), o, conv)).collect(),
             materials: scene.objects.iter().map(|o| o.material.clone()).collect(),
             lights: scene.lights.iter().map(|l| (l.position, l.emission)).collect(),
-            camera: Camera::new(&scene.camera, conv, settings.width, settings.height),
+            camera,
         }
     }
 
-    /// Scene distance and nearest object id (−1 for none), per lane.
+    /// Chooses the objects the packet `rays` evaluates from now on.
     #[inline(always)]
-    fn nearest<L: Packet>(&self, p: Vec3<L>) -> (L, L) {
+    fn select<L: Packet>(&self, rays: &Rays<L>, c: &mut Candidates) {
+        let [a, b, cc, d, e, f, g, h] = &mut c.lists;
+        self.planes.select(rays, self.cull, a);
+        self.spheres.select(rays, self.cull, b);
+        self.boxes.select(rays, self.cull, cc);
+        self.tori.select(rays, self.cull, d);
+        self.cones.select(rays, self.cull, e);
+        self.octahedra.select(rays, self.cull, f);
+        self.frames.select(rays, self.cull, g);
+        self.bulbs.select(rays, self.cull, h);
+    }
+
+    /// Distance to the selected objects and the nearest one's id (−1 for
+    /// none), per lane.
+    #[inline(always)]
+    fn nearest<L: Packet>(&self, p: Vec3<L>, c: &Candidates) -> (L, L) {
         let mut best = L::of(f64::INFINITY);
         let mut id = L::of(-1.0);
-        self.planes.fold(p, &mut best, &mut id);
-        self.spheres.fold(p, &mut best, &mut id);
-        self.boxes.fold(p, &mut best, &mut id);
-        self.tori.fold(p, &mut best, &mut id);
-        self.cones.fold(p, &mut best, &mut id);
-        self.octahedra.fold(p, &mut best, &mut id);
-        self.frames.fold(p, &mut best, &mut id);
-        self.bulbs.fold(p, &mut best, &mut id);
+        let [a, b, cc, d, e, f, g, h] = &c.lists;
+        self.planes.fold(a, p, &mut best, &mut id);
+        self.spheres.fold(b, p, &mut best, &mut id);
+        self.boxes.fold(cc, p, &mut best, &mut id);
+        self.tori.fold(d, p, &mut best, &mut id);
+        self.cones.fold(e, p, &mut best, &mut id);
+        self.octahedra.fold(f, p, &mut best, &mut id);
+        self.frames.fold(g, p, &mut best, &mut id);
+        self.bulbs.fold(h, p, &mut best, &mut id);
         (best, id)
     }
 
     /// Sphere tracing for the active lanes; `steps` counts each lane's steps.
     #[inline(always)]
-    fn march<L: Packet>(&self, o: Vec3<L>, d: Vec3<L>, mut active: L::Mask, steps: &mut L) -> March<L> {
+    fn march<L: Packet>(&self, o: Vec3<L>, d: Vec3<L>, mut active: L::Mask, px: &mut PacketCounts<L>) -> March<L> {
         let eps = L::of(self.settings.epsilon);
         let max_t = L::of(self.settings.max_distance);
         let (zero, one) = (L::of(0.0), L::of(1.0));
+        let c = &mut *px.candidates;
+        self.select(&Rays { o, d, t_max: max_t, active }, c);
+        let (per_step, steps_before) = (c.count(), px.steps);
         let mut t = zero;
         let mut id = L::of(-1.0);
         let mut hit = L::mask_from_fn(|_| false);
@@ -161,8 +299,8 @@ impl<'a> PacketTracer<'a> {
             if !active.any() {
                 break;
             }
-            let (dist, nearest) = self.nearest(o + d * t);
-            *steps += L::select(active, one, zero);
+            let (dist, nearest) = self.nearest(o + d * t, c);
+            px.steps += L::select(active, one, zero);
             let arrived = active & dist.lt(eps);
             hit = hit | arrived;
             id = L::select(arrived, nearest, id);
@@ -170,6 +308,7 @@ impl<'a> PacketTracer<'a> {
             t = L::select(active, t + dist, t);
             active = active & !t.gt(max_t);
         }
+        px.counters.sdf_evals += per_step * (px.steps - steps_before).sum() as u64;
         March { t, id, hit, at_limit: active }
     }
 
@@ -219,14 +358,17 @@ impl<'a> PacketTracer<'a> {
         };
         px.counters.shadow_rays += count::<L>(active);
         let eps = L::of(self.settings.epsilon);
+        let c = &mut *px.candidates;
+        self.select(&Rays { o: q, d: l, t_max: dist, active }, c);
+        let (per_step, steps_before) = (c.count(), px.steps);
         let mut t = zero;
         let mut vis = one;
         for _ in 0..self.settings.max_steps {
             active = active & t.lt(dist);
             if !active.any() {
-                return vis;
+                break;
             }
-            let (d, _) = self.nearest(q + l * t);
+            let (d, _) = self.nearest(q + l * t, c);
             px.steps += L::select(active, one, zero);
             let blocked = active & d.lt(eps);
             vis = L::select(blocked, zero, vis);
@@ -237,6 +379,7 @@ impl<'a> PacketTracer<'a> {
             }
             t = L::select(active, t + d, t);
         }
+        px.counters.sdf_evals += per_step * (px.steps - steps_before).sum() as u64;
         px.counters.rays_at_step_limit += count::<L>(active);
         vis
     }
@@ -300,7 +443,7 @@ impl<'a> PacketTracer<'a> {
         let mut total = Vec3::<L>::zero();
         let mut first: Option<(March<L>, Vec3<L>)> = None;
         for depth in 0..=s.max_depth {
-            let m = self.march(o, d, active, &mut px.steps);
+            let m = self.march(o, d, active, px);
             px.counters.rays_at_step_limit += count::<L>(m.at_limit);
             let missed = active & !m.hit;
             total = Vec3::select(missed, total + background * throughput, total);
@@ -333,6 +476,23 @@ impl<'a> PacketTracer<'a> {
     }
 }
 
+/// Slack added to every bound so that rounding in the bound test (in the
+/// packet's precision) never culls an object a ray reaches: a few hit
+/// epsilons (rays start 10 of them off a surface) plus 1e-4 of the scene's
+/// extent, far above f32 rounding of coordinates that large.
+fn cull_margin(scene: &Scene, settings: &Settings, camera: DVec3) -> f64 {
+    let mut extent = camera.length() + settings.max_distance;
+    for o in &scene.objects {
+        if let Some(r) = o.shape.bounding_radius() {
+            extent = extent.max(o.position.length() + r);
+        }
+    }
+    for l in &scene.lights {
+        extent = extent.max(l.position.length());
+    }
+    (OFFSET_EPSILONS + 4.0) * settings.epsilon + 1e-4 * extent
+}
+
 /// The hit points of a packet: position, facing normal, incoming direction,
 /// object id, and which lanes hit.
 #[derive(Clone, Copy)]
@@ -344,10 +504,12 @@ struct Surface<L: Packet> {
     hit: L::Mask,
 }
 
-/// Work counted per lane during one packet (steps) and per packet (the rest).
-struct PacketCounts<L> {
+/// Work counted per lane during one packet (steps) and per packet (the
+/// rest), and the scratch list of objects the current march evaluates.
+struct PacketCounts<'c, L> {
     steps: L,
     counters: Counters,
+    candidates: &'c mut Candidates,
 }
 
 /// Number of set lanes.
@@ -363,63 +525,69 @@ impl isa::RowKernel for PacketTracer<'_> {
         let n = s.spp;
         let width = out.len();
         let mut counters = Counters::default();
-        for x0 in (0..width).step_by(L::LANES) {
-            let live = L::mask_from_fn(|i| x0 + i < width);
-            let xs = L::from_fn(|i| (x0 + i) as f64);
-            let mut px = PacketCounts { steps: L::of(0.0), counters: Counters::default() };
-            let mut sum = Vec3::<L>::zero();
-            let mut at_limit = L::mask_from_fn(|_| false);
-            let mut aov: Option<(March<L>, Vec3<L>)> = None;
-            for b in 0..n {
-                for a in 0..n {
-                    // The film position in f64, rounded once, as the scalar
-                    // engines compute it.
-                    let u = L::from_fn(|i| (x0 + i) as f64 + (a as f64 + 0.5) / n as f64);
-                    let v = L::of(y as f64 + (b as f64 + 0.5) / n as f64);
-                    let d = self.camera.direction(u, v);
-                    px.counters.primary_rays += count::<L>(live);
-                    let (radiance, m, normal) = self.radiance(d, live, &mut px);
-                    at_limit = at_limit | m.at_limit;
-                    sum = sum + radiance;
-                    if n % 2 == 1 && a == n / 2 && b == n / 2 {
-                        aov = Some((m, normal));
+        // Taken out of the thread-local rather than used inside `with`: a
+        // closure there would be compiled without this kernel's target
+        // features.
+        let mut candidates = CANDIDATES.take();
+        {
+            for x0 in (0..width).step_by(L::LANES) {
+                let live = L::mask_from_fn(|i| x0 + i < width);
+                let xs = L::from_fn(|i| (x0 + i) as f64);
+                let mut px =
+                    PacketCounts { steps: L::of(0.0), counters: Counters::default(), candidates: &mut candidates };
+                let mut sum = Vec3::<L>::zero();
+                let mut at_limit = L::mask_from_fn(|_| false);
+                let mut aov: Option<(March<L>, Vec3<L>)> = None;
+                for b in 0..n {
+                    for a in 0..n {
+                        // The film position in f64, rounded once, as the scalar
+                        // engines compute it.
+                        let u = L::from_fn(|i| (x0 + i) as f64 + (a as f64 + 0.5) / n as f64);
+                        let v = L::of(y as f64 + (b as f64 + 0.5) / n as f64);
+                        let d = self.camera.direction(u, v);
+                        px.counters.primary_rays += count::<L>(live);
+                        let (radiance, m, normal) = self.radiance(d, live, &mut px);
+                        at_limit = at_limit | m.at_limit;
+                        sum = sum + radiance;
+                        if n % 2 == 1 && a == n / 2 && b == n / 2 {
+                            aov = Some((m, normal));
+                        }
                     }
                 }
+                if aov.is_none() {
+                    // Even spp: one more ray through the pixel centres, unshaded.
+                    let d = self.camera.direction(xs + L::of(0.5), L::of(y as f64 + 0.5));
+                    px.counters.primary_rays += count::<L>(live);
+                    let m = self.march(Vec3::of(self.camera.origin), d, live, &mut px);
+                    px.counters.rays_at_step_limit += count::<L>(m.at_limit);
+                    at_limit = at_limit | m.at_limit;
+                    let p = Vec3::of(self.camera.origin) + d * m.t;
+                    let normal = if m.hit.any() { self.normals(p, d, m.id, m.hit) } else { Vec3::zero() };
+                    px.counters.sdf_evals += 6 * count::<L>(m.hit);
+                    aov = Some((m, normal));
+                }
+                let (m, normal) = aov.expect("set above");
+                let mean = sum * L::of(1.0 / (n * n) as f64);
+                for i in 0..L::LANES.min(width - x0) {
+                    let hit = L::mask_lane(m.hit, i);
+                    out[x0 + i] = Pixel {
+                        rgb: [mean.x.lane(i) as f32, mean.y.lane(i) as f32, mean.z.lane(i) as f32],
+                        depth: if hit { m.t.lane(i) as f32 } else { f32::INFINITY },
+                        normal: if hit {
+                            [normal.x.lane(i) as f32, normal.y.lane(i) as f32, normal.z.lane(i) as f32]
+                        } else {
+                            [0.0; 3]
+                        },
+                        object_id: if hit { m.id.lane(i) as f32 } else { Pixel::MISS_ID },
+                        steps: px.steps.lane(i) as f32,
+                    };
+                }
+                px.counters.steps += px.steps.sum() as u64;
+                px.counters.pixels_at_step_limit += count::<L>(at_limit & live);
+                counters += px.counters;
             }
-            if aov.is_none() {
-                // Even spp: one more ray through the pixel centres, unshaded.
-                let d = self.camera.direction(xs + L::of(0.5), L::of(y as f64 + 0.5));
-                px.counters.primary_rays += count::<L>(live);
-                let m = self.march(Vec3::of(self.camera.origin), d, live, &mut px.steps);
-                px.counters.rays_at_step_limit += count::<L>(m.at_limit);
-                at_limit = at_limit | m.at_limit;
-                let p = Vec3::of(self.camera.origin) + d * m.t;
-                let normal = if m.hit.any() { self.normals(p, d, m.id, m.hit) } else { Vec3::zero() };
-                px.counters.sdf_evals += 6 * count::<L>(m.hit);
-                aov = Some((m, normal));
-            }
-            let (m, normal) = aov.expect("set above");
-            let mean = sum * L::of(1.0 / (n * n) as f64);
-            for i in 0..L::LANES.min(width - x0) {
-                let hit = L::mask_lane(m.hit, i);
-                out[x0 + i] = Pixel {
-                    rgb: [mean.x.lane(i) as f32, mean.y.lane(i) as f32, mean.z.lane(i) as f32],
-                    depth: if hit { m.t.lane(i) as f32 } else { f32::INFINITY },
-                    normal: if hit {
-                        [normal.x.lane(i) as f32, normal.y.lane(i) as f32, normal.z.lane(i) as f32]
-                    } else {
-                        [0.0; 3]
-                    },
-                    object_id: if hit { m.id.lane(i) as f32 } else { Pixel::MISS_ID },
-                    steps: px.steps.lane(i) as f32,
-                };
-            }
-            let steps = px.steps.sum() as u64;
-            px.counters.steps += steps;
-            px.counters.sdf_evals += steps * self.objects.len() as u64;
-            px.counters.pixels_at_step_limit += count::<L>(at_limit & live);
-            counters += px.counters;
         }
+        CANDIDATES.set(candidates);
         counters
     }
 }
@@ -453,7 +621,7 @@ mod tests {
         let scene = Scene::load(&path).unwrap();
         // 37 columns: packets of every width end in a partial packet.
         let settings = Settings { width: 37, height: 21, spp: 3, ..scene.settings.clone() };
-        let job = |precision| Job { scene: &scene, settings: &settings, precision, progress: &|_| {} };
+        let job = |precision| Job { scene: &scene, settings: &settings, precision, culling: false, progress: &|_| {} };
         let (base64, base_counts) = Baseline.render(&job(Precision::F64));
         let mut f32_images = Vec::new();
         for name in ["portable", "avx2", "avx512"] {

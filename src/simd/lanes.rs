@@ -24,6 +24,19 @@ pub struct Lanes<T, const N: usize>(pub [T; N]);
 #[repr(C, align(64))]
 pub struct LaneMask<M, const N: usize>(pub [M; N]);
 
+/// `[f(0), f(1), …]`, as a plain loop: `std::array::from_fn` goes through
+/// a fallible builder that is not always inlined, and a call out of a
+/// `#[target_feature]` kernel runs without its vector instructions (it also
+/// costs compile time at every one of the thousands of call sites).
+#[inline(always)]
+fn lanewise<T: Copy + Default, const N: usize>(mut f: impl FnMut(usize) -> T) -> [T; N] {
+    let mut out = [T::default(); N];
+    for (i, x) in out.iter_mut().enumerate() {
+        *x = f(i);
+    }
+    out
+}
+
 /// What the packet engines need beyond [`Real`]: per-lane access.
 pub trait Packet: Real {
     const LANES: usize;
@@ -56,7 +69,7 @@ macro_rules! lanes_impl {
             type Output = Self;
             #[inline(always)]
             fn bitand(self, o: Self) -> Self {
-                LaneMask(std::array::from_fn(|i| self.0[i] & o.0[i]))
+                LaneMask(lanewise(|i| self.0[i] & o.0[i]))
             }
         }
 
@@ -64,7 +77,7 @@ macro_rules! lanes_impl {
             type Output = Self;
             #[inline(always)]
             fn bitor(self, o: Self) -> Self {
-                LaneMask(std::array::from_fn(|i| self.0[i] | o.0[i]))
+                LaneMask(lanewise(|i| self.0[i] | o.0[i]))
             }
         }
 
@@ -72,7 +85,7 @@ macro_rules! lanes_impl {
             type Output = Self;
             #[inline(always)]
             fn not(self) -> Self {
-                LaneMask(std::array::from_fn(|i| !self.0[i]))
+                LaneMask(lanewise(|i| !self.0[i]))
             }
         }
 
@@ -84,7 +97,7 @@ macro_rules! lanes_impl {
             type Output = Self;
             #[inline(always)]
             fn div(self, o: Self) -> Self {
-                Lanes(std::array::from_fn(|i| self.0[i] / o.0[i]))
+                Lanes(lanewise(|i| self.0[i] / o.0[i]))
             }
         }
 
@@ -92,7 +105,7 @@ macro_rules! lanes_impl {
             type Output = Self;
             #[inline(always)]
             fn neg(self) -> Self {
-                Lanes(std::array::from_fn(|i| -self.0[i]))
+                Lanes(lanewise(|i| -self.0[i]))
             }
         }
 
@@ -112,11 +125,11 @@ macro_rules! lanes_impl {
             }
             #[inline(always)]
             fn min(self, o: Self) -> Self {
-                Lanes(std::array::from_fn(|i| if self.0[i] < o.0[i] { self.0[i] } else { o.0[i] }))
+                Lanes(lanewise(|i| if self.0[i] < o.0[i] { self.0[i] } else { o.0[i] }))
             }
             #[inline(always)]
             fn max(self, o: Self) -> Self {
-                Lanes(std::array::from_fn(|i| if self.0[i] > o.0[i] { self.0[i] } else { o.0[i] }))
+                Lanes(lanewise(|i| if self.0[i] > o.0[i] { self.0[i] } else { o.0[i] }))
             }
             #[inline(always)]
             fn sin(self) -> Self {
@@ -132,11 +145,11 @@ macro_rules! lanes_impl {
             }
             #[inline(always)]
             fn atan2(self, x: Self) -> Self {
-                Lanes(std::array::from_fn(|i| self.0[i].atan2(x.0[i])))
+                Lanes(lanewise(|i| self.0[i].atan2(x.0[i])))
             }
             #[inline(always)]
             fn powf(self, e: Self) -> Self {
-                Lanes(std::array::from_fn(|i| self.0[i].powf(e.0[i])))
+                Lanes(lanewise(|i| self.0[i].powf(e.0[i])))
             }
             #[inline(always)]
             fn ln(self) -> Self {
@@ -148,23 +161,23 @@ macro_rules! lanes_impl {
             }
             #[inline(always)]
             fn lt(self, o: Self) -> Self::Mask {
-                LaneMask(std::array::from_fn(|i| -((self.0[i] < o.0[i]) as $m)))
+                LaneMask(lanewise(|i| -((self.0[i] < o.0[i]) as $m)))
             }
             #[inline(always)]
             fn le(self, o: Self) -> Self::Mask {
-                LaneMask(std::array::from_fn(|i| -((self.0[i] <= o.0[i]) as $m)))
+                LaneMask(lanewise(|i| -((self.0[i] <= o.0[i]) as $m)))
             }
             #[inline(always)]
             fn gt(self, o: Self) -> Self::Mask {
-                LaneMask(std::array::from_fn(|i| -((self.0[i] > o.0[i]) as $m)))
+                LaneMask(lanewise(|i| -((self.0[i] > o.0[i]) as $m)))
             }
             #[inline(always)]
             fn ge(self, o: Self) -> Self::Mask {
-                LaneMask(std::array::from_fn(|i| -((self.0[i] >= o.0[i]) as $m)))
+                LaneMask(lanewise(|i| -((self.0[i] >= o.0[i]) as $m)))
             }
             #[inline(always)]
             fn select(m: Self::Mask, a: Self, b: Self) -> Self {
-                Lanes(std::array::from_fn(|i| if m.0[i] != 0 { a.0[i] } else { b.0[i] }))
+                Lanes(lanewise(|i| if m.0[i] != 0 { a.0[i] } else { b.0[i] }))
             }
         }
 
@@ -172,7 +185,7 @@ macro_rules! lanes_impl {
             const LANES: usize = N;
             #[inline(always)]
             fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
-                Lanes(std::array::from_fn(|i| f(i) as $t))
+                Lanes(lanewise(|i| f(i) as $t))
             }
             #[inline(always)]
             fn lane(self, i: usize) -> f64 {
@@ -184,14 +197,14 @@ macro_rules! lanes_impl {
             }
             #[inline(always)]
             fn mask_from_fn(mut f: impl FnMut(usize) -> bool) -> Self::Mask {
-                LaneMask(std::array::from_fn(|i| -(f(i) as $m)))
+                LaneMask(lanewise(|i| -(f(i) as $m)))
             }
         }
 
         impl<const N: usize> Lanes<$t, N> {
             #[inline(always)]
             fn map(self, f: impl Fn($t) -> $t) -> Self {
-                Lanes(std::array::from_fn(|i| f(self.0[i])))
+                Lanes(lanewise(|i| f(self.0[i])))
             }
         }
     };
@@ -200,7 +213,7 @@ macro_rules! lanes_impl {
             type Output = Self;
             #[inline(always)]
             fn $f(self, o: Self) -> Self {
-                Lanes(std::array::from_fn(|i| self.0[i] $op o.0[i]))
+                Lanes(lanewise(|i| self.0[i] $op o.0[i]))
             }
         }
         impl<const N: usize> $tra for Lanes<$t, N> {
