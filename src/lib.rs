@@ -19,6 +19,7 @@ pub mod instance;
 pub mod integrator;
 pub mod output;
 pub mod real;
+pub mod rng;
 pub mod rotation;
 pub mod scene;
 pub mod sdf;

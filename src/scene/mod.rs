@@ -1,6 +1,7 @@
 //! A scene as plain data: camera, point lights, objects and render settings,
 //! as read from the JSON scene format (`docs/scene-format.md`).
 
+pub mod generate;
 mod parse;
 
 use crate::error::{Error, Result};
