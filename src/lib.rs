@@ -10,6 +10,7 @@
 //! sphere::output::write_image("out.png".as_ref(), &render.image, scene.settings.exposure).unwrap();
 //! ```
 
+pub mod bench;
 pub mod camera;
 pub mod engine;
 pub mod error;

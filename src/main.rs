@@ -1,5 +1,7 @@
 //! The `sphere` command line: a thin layer over the library.
 
+mod bench_cli;
+
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use sphere::engine::{self, Precision, RenderOptions};
@@ -32,6 +34,10 @@ enum Command {
         #[arg(long)]
         cpu: bool,
     },
+    /// Time engines, precisions, thread counts, sizes and scenes in interleaved rounds.
+    Bench(Box<bench_cli::BenchArgs>),
+    /// Write a reproducible benchmark scene (a field of objects, most out of view).
+    Generate(bench_cli::GenerateArgs),
 }
 
 #[derive(clap::Args)]
@@ -105,6 +111,8 @@ fn main() -> ExitCode {
                 None => Ok(()),
             }
         }
+        Command::Bench(args) => bench_cli::run(*args),
+        Command::Generate(args) => bench_cli::generate(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
