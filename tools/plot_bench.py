@@ -1,0 +1,248 @@
+#!/usr/bin/env python3
+"""Plots of `sphere bench` results (the CSV of `sphere bench --csv FILE`).
+
+    tools/.venv/bin/python tools/plot_bench.py sizes.csv objects.csv [--flops flops.csv] [--out DIR]
+
+Writes into DIR (default: the current directory):
+
+- time-vs-size.png: median render time (with its 95% interval) over the
+  image size in megapixels, one panel per scene that was run at several
+  sizes, one line per engine, precision and thread count;
+- time-vs-objects.png: median render time over the number of objects in the
+  scene, one panel per image size that was run on several scene sizes;
+- roofline.png (only with --flops): GFlop/s of each engine and precision
+  against the machine's peak lines, scalar, AVX2 and AVX-512, for f64 (solid)
+  and f32 (dashed). A peak is cores x GHz x FMA units x lanes x 2 (an FMA is
+  two flops); the lanes of a 256-bit register are 4 f64 or 8 f32, of a
+  512-bit one 8 f64 or 16 f32. The flop counts come from a CSV with the
+  columns scene,width,height,engine,precision,flops (the `flops` build), and
+  are matched to the timed rows on those five columns.
+
+The clock defaults to the cpu_mhz column of the bench CSV (what /proc/cpuinfo
+reported; pass --ghz for the real sustained clock) and the FMA units per core
+to 2.
+"""
+
+import argparse
+import csv
+import math
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+# Lanes per vector register by instruction set and precision.
+LANES = {
+    "scalar": {"f64": 1, "f32": 1},
+    "AVX2": {"f64": 4, "f32": 8},
+    "AVX-512": {"f64": 8, "f32": 16},
+}
+ENGINE_ORDER = ["baseline", "algorithmic", "simd"]
+
+
+def peak_gflops(cores, ghz, fma_units, lanes):
+    """Peak GFlop/s: cores x GHz x FMA units x lanes x 2 flops per FMA."""
+    return cores * ghz * fma_units * lanes * 2
+
+
+def read_rows(paths):
+    rows = []
+    for path in paths:
+        with open(path, newline="") as f:
+            for row in csv.DictReader(f):
+                for key in ("objects", "width", "height", "threads", "reps"):
+                    row[key] = int(row[key])
+                for key in ("median_s", "ci_low_s", "ci_high_s"):
+                    row[key] = float(row[key])
+                rows.append(row)
+    if not rows:
+        raise SystemExit(f"error: no rows in {', '.join(map(str, paths))}")
+    return rows
+
+
+def series_key(row):
+    return (row["engine"], row["precision"], row["threads"])
+
+
+def series_sort(key):
+    engine, precision, threads = key
+    rank = ENGINE_ORDER.index(engine) if engine in ENGINE_ORDER else len(ENGINE_ORDER)
+    return (rank, engine, precision, threads)
+
+
+def label(key):
+    engine, precision, threads = key
+    return f"{engine} {precision} t{threads}"
+
+
+def plot_series(ax, rows, x_of, tick_of):
+    """One line per engine x precision x threads, with the 95% interval as
+    error bars; ticks at the measured x values, labelled by tick_of(row)."""
+    by_series = defaultdict(list)
+    for row in rows:
+        by_series[series_key(row)].append(row)
+    for key in sorted(by_series, key=series_sort):
+        pts = sorted(by_series[key], key=x_of)
+        xs = [x_of(r) for r in pts]
+        ys = [r["median_s"] for r in pts]
+        err = [[r["median_s"] - r["ci_low_s"] for r in pts], [r["ci_high_s"] - r["median_s"] for r in pts]]
+        style = "-" if key[1] == "f64" else "--"
+        marker = "o" if key[2] == 1 else "s"
+        ax.errorbar(xs, ys, yerr=err, linestyle=style, marker=marker, markersize=4, capsize=2, label=label(key))
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ticks = {x_of(r): tick_of(r) for r in rows}
+    ax.set_xticks(sorted(ticks), [ticks[x] for x in sorted(ticks)], fontsize=7)
+    ax.minorticks_off()
+    ax.set_ylabel("median time (s)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+
+
+def panels(groups, title, xlabel, x_of, tick_of, out):
+    """A figure with one panel per group (a list of (name, rows)); None if
+    there is nothing to draw."""
+    if not groups:
+        return None
+    fig, axes = plt.subplots(len(groups), 1, figsize=(7, 4 * len(groups)), squeeze=False)
+    for ax, (name, rows) in zip(axes[:, 0], groups):
+        plot_series(ax, rows, x_of, tick_of)
+        ax.set_title(f"{title}: {name}")
+        ax.set_xlabel(xlabel)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def time_vs_size(rows, out):
+    by_scene = defaultdict(list)
+    for row in rows:
+        by_scene[row["scene"]].append(row)
+    groups = [(s, rs) for s, rs in by_scene.items() if len({(r["width"], r["height"]) for r in rs}) > 1]
+    pixels = lambda r: r["width"] * r["height"]
+    size = lambda r: f"{r['width']}x{r['height']}"
+    return panels(groups, "time over image size", "image size (pixels, log scale)", pixels, size, out)
+
+
+def time_vs_objects(rows, out):
+    by_size = defaultdict(list)
+    for row in rows:
+        by_size[f"{row['width']}x{row['height']}"].append(row)
+    groups = [(s, rs) for s, rs in by_size.items() if len({r["objects"] for r in rs}) > 1]
+    objects = lambda r: r["objects"]
+    return panels(groups, "time over scene size", "objects in the scene", objects, lambda r: str(r["objects"]), out)
+
+
+def read_flops(path):
+    flops = {}
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        need = {"scene", "width", "height", "engine", "precision", "flops"}
+        missing = need - set(reader.fieldnames or [])
+        if missing:
+            raise SystemExit(f"error: {path}: missing columns {', '.join(sorted(missing))}")
+        for row in reader:
+            key = (row["scene"], int(row["width"]), int(row["height"]), row["engine"], row["precision"])
+            flops[key] = float(row["flops"])
+    return flops
+
+
+def roofline_points(rows, flops):
+    """(row, GFlop/s) for every timed row that has a flop count."""
+    points = []
+    for row in rows:
+        key = (row["scene"], row["width"], row["height"], row["engine"], row["precision"])
+        if key in flops:
+            points.append((row, flops[key] / row["median_s"] / 1e9))
+    return points
+
+
+def roofline(rows, flops, ghz, fma_units, cores, out):
+    points = roofline_points(rows, flops)
+    if not points:
+        print("roofline: no bench row matches a row of the flops file (scene,width,height,engine,precision)")
+        return None
+    fig, ax = plt.subplots(figsize=(7, 5))
+    threads = list(range(1, max(cores, max(r["threads"] for r, _ in points)) + 1))
+    colours = {"scalar": "grey", "AVX2": "tab:blue", "AVX-512": "tab:red"}
+    precisions = {r["precision"] for r, _ in points}
+    for isa, lanes in LANES.items():
+        for precision, style in (("f64", "-"), ("f32", "--")):
+            if precision not in precisions or (isa == "scalar" and precision == "f32" and "f64" in precisions):
+                continue  # the scalar peak is the same for both
+            name = f"peak {isa}" if isa == "scalar" else f"peak {isa} {precision}"
+            ys = [peak_gflops(t, ghz, fma_units, lanes[precision]) for t in threads]
+            ax.plot(threads, ys, style, color=colours[isa], linewidth=1, label=name)
+    by_series = defaultdict(list)
+    for row, gflops in points:
+        by_series[(row["engine"], row["precision"])].append((row["threads"], gflops, row))
+    for engine, precision in sorted(by_series, key=lambda k: series_sort((k[0], k[1], 0))):
+        pts = sorted(by_series[(engine, precision)], key=lambda p: p[0])
+        ax.plot(
+            [p[0] for p in pts],
+            [p[1] for p in pts],
+            "o" if precision == "f64" else "s",
+            markersize=6,
+            label=f"{engine} {precision}",
+        )
+        for t, g, row in pts:
+            share = g / peak_gflops(t, ghz, fma_units, LANES["AVX-512"][precision])
+            print(
+                f"{row['scene']} {row['width']}x{row['height']} {engine} {precision} t{t}: "
+                f"{g:.2f} GFlop/s, {100 * share:.1f}% of the AVX-512 peak"
+            )
+    ax.set_yscale("log")
+    ax.set_xticks(threads)
+    ax.set_xlabel("threads")
+    ax.set_ylabel("GFlop/s")
+    ax.set_title(f"GFlop/s against peak ({ghz:.2f} GHz, {fma_units} FMA units per core)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description="Plot sphere bench results.")
+    parser.add_argument("csv", nargs="+", type=Path, help="CSV files written by sphere bench --csv")
+    parser.add_argument("--flops", type=Path, help="CSV with scene,width,height,engine,precision,flops")
+    parser.add_argument("--out", type=Path, default=Path("."), help="directory for the PNG files")
+    parser.add_argument("--ghz", type=float, help="clock for the peak lines (default: cpu_mhz of the CSV)")
+    parser.add_argument("--fma-units", type=int, default=2, help="FMA units per core (default 2)")
+    parser.add_argument("--cores", type=int, help="cores for the peak lines (default: cores of the CSV)")
+    args = parser.parse_args(argv)
+
+    rows = read_rows(args.csv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    written = [
+        time_vs_size(rows, args.out / "time-vs-size.png"),
+        time_vs_objects(rows, args.out / "time-vs-objects.png"),
+    ]
+    if args.flops is not None:
+        ghz = args.ghz
+        if ghz is None:
+            mhz = [float(r["cpu_mhz"]) for r in rows if r.get("cpu_mhz")]
+            if not mhz:
+                parser.error("--ghz: the CSV has no cpu_mhz; give the clock")
+            ghz = max(mhz) / 1000
+        cores = args.cores or max(int(r.get("cores") or 1) for r in rows)
+        if not (ghz > 0 and math.isfinite(ghz)):
+            parser.error(f"--ghz: must be > 0, got {ghz}")
+        written.append(roofline(rows, read_flops(args.flops), ghz, args.fma_units, cores, args.out / "roofline.png"))
+    written = [w for w in written if w is not None]
+    if not written:
+        print("nothing to plot: no scene at several sizes, no size at several scene sizes, no --flops", file=sys.stderr)
+    for w in written:
+        print(f"wrote {w}")
+    return written
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,85 @@
+"""Tests of tools/plot_bench.py on a small synthetic bench CSV (run by
+tools/test as `python tools/test_plot_bench.py`; pytest collects it too)."""
+
+import csv
+import sys
+import tempfile
+import unittest
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import plot_bench
+
+COLUMNS = ["scene", "objects", "width", "height", "engine", "precision", "threads", "reps"]
+COLUMNS += ["median_s", "ci_low_s", "ci_high_s", "cores", "cpu_mhz"]
+
+
+def synthetic_rows():
+    rows = []
+    for engine, speed in (("baseline", 1.0), ("simd", 50.0)):
+        for threads in (1, 2):
+            # Image sizes on one scene: time proportional to pixels.
+            for w, h in ((200, 100), (400, 200), (800, 400)):
+                t = w * h * 1e-5 / speed / threads
+                rows.append(["bench96", 96, w, h, engine, "f64", threads, 3, t, 0.9 * t, 1.2 * t, 2, 2600])
+            # Scene sizes at one image size: time proportional to objects.
+            for k in (6, 12, 24):
+                t = k * 0.05 / speed / threads
+                rows.append(
+                    [f"gen-pk{k // 6}-s96", k, 1000, 500, engine, "f64", threads, 3, t, 0.9 * t, 1.1 * t, 2, 2600]
+                )
+    return rows
+
+
+def write_csv(path, header, rows):
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+class PlotBench(unittest.TestCase):
+    def test_peak_of_the_papers_laptop(self):
+        # 6 cores, 2.6 GHz, 2 FMA units, 4 f64 lanes (AVX2): 249.6 GFlop/s,
+        # of which the paper's 81 GFlop/s is 32.5%.
+        self.assertAlmostEqual(plot_bench.peak_gflops(6, 2.6, 2, 4), 249.6)
+        self.assertAlmostEqual(81 / plot_bench.peak_gflops(6, 2.6, 2, 4), 0.3245, places=3)
+
+    def test_plots_from_a_synthetic_csv(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            tmp = Path(tmp)
+            write_csv(tmp / "bench.csv", COLUMNS, synthetic_rows())
+            flops = [["bench96", 800, 400, e, "f64", f] for e, f in (("baseline", 4e9), ("simd", 3e9))]
+            write_csv(tmp / "flops.csv", ["scene", "width", "height", "engine", "precision", "flops"], flops)
+            written = plot_bench.main([str(tmp / "bench.csv"), "--flops", str(tmp / "flops.csv"), "--out", str(tmp)])
+            names = sorted(p.name for p in written)
+            self.assertEqual(names, ["roofline.png", "time-vs-objects.png", "time-vs-size.png"])
+            for p in written:
+                self.assertTrue(p.read_bytes().startswith(b"\x89PNG"), p)
+
+            rows = plot_bench.read_rows([tmp / "bench.csv"])
+            points = plot_bench.roofline_points(rows, plot_bench.read_flops(tmp / "flops.csv"))
+            # Two engines at two thread counts match the flop rows.
+            self.assertEqual(len(points), 4)
+            for row, gflops in points:
+                self.assertAlmostEqual(gflops, (4e9 if row["engine"] == "baseline" else 3e9) / row["median_s"] / 1e9)
+
+    def test_without_flops_skips_the_roofline(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            tmp = Path(tmp)
+            write_csv(tmp / "bench.csv", COLUMNS, synthetic_rows()[:3])
+            written = plot_bench.main([str(tmp / "bench.csv"), "--out", str(tmp)])
+            self.assertEqual([p.name for p in written], ["time-vs-size.png"])
+
+    def test_flops_file_needs_its_columns(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "flops.csv"
+            write_csv(path, ["scene", "flops"], [["x", 1]])
+            with self.assertRaises(SystemExit) as e:
+                plot_bench.read_flops(path)
+            self.assertIn("missing columns", str(e.exception))
+
+
+if __name__ == "__main__":
+    unittest.main()
