@@ -47,7 +47,7 @@ pub struct BenchArgs {
     /// Engines, comma-separated (default: all, in roadmap order).
     #[arg(long, value_delimiter = ',', value_name = "NAME,...")]
     engines: Option<Vec<String>>,
-    /// Precisions, comma-separated.
+    /// Precisions, comma-separated (default: f64; preset speedup: f64,f32).
     #[arg(long, value_delimiter = ',', value_parser = Precision::NAMES, value_name = "f64,f32")]
     precisions: Option<Vec<String>>,
     /// Thread counts, comma-separated (default: 1 and the number of cores).
