@@ -10,6 +10,7 @@
 //! sphere::output::write_image("out.png".as_ref(), &render.image, scene.settings.exposure).unwrap();
 //! ```
 
+pub mod bench;
 pub mod camera;
 pub mod engine;
 pub mod error;
@@ -19,6 +20,7 @@ pub mod instance;
 pub mod integrator;
 pub mod output;
 pub mod real;
+pub mod rng;
 pub mod rotation;
 pub mod scene;
 pub mod sdf;
