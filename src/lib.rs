@@ -18,6 +18,7 @@ pub mod info;
 pub mod instance;
 pub mod integrator;
 pub mod output;
+pub mod probe;
 pub mod real;
 pub mod rotation;
 pub mod scene;

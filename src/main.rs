@@ -32,6 +32,33 @@ enum Command {
         #[arg(long)]
         cpu: bool,
     },
+    /// Evaluate one object's signed distance at points (for checks against meshes).
+    Sdf(SdfArgs),
+}
+
+#[derive(clap::Args)]
+#[command(after_help = "Formats (--format):\n  \
+    csv  one point per line, x y z separated by commas or spaces (# comments and empty lines skipped);\n       \
+    one distance per line out, in the shortest form that reads back to the same f64\n  \
+    f64  raw little-endian f64 triples in (24 bytes a point), one raw f64 a point out")]
+struct SdfArgs {
+    /// The scene file (JSON).
+    scene: PathBuf,
+    /// Index of the object in the scene's `objects` (0-based).
+    #[arg(long)]
+    object: usize,
+    /// File of points ("-" or absent: standard input).
+    #[arg(long)]
+    input: Option<PathBuf>,
+    /// File for the distances ("-" or absent: standard output).
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Encoding of points and distances.
+    #[arg(long, default_value = "csv", value_parser = sphere::probe::PointFormat::NAMES)]
+    format: String,
+    /// Rotation convention (default: the scene's own).
+    #[arg(long, value_parser = RotationConvention::NAMES)]
+    rotation_convention: Option<String>,
 }
 
 #[derive(clap::Args)]
@@ -105,6 +132,7 @@ fn main() -> ExitCode {
                 None => Ok(()),
             }
         }
+        Command::Sdf(args) => sdf(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -151,6 +179,33 @@ fn render(args: RenderArgs) -> Result<(), Error> {
     }
     eprintln!("wrote {} ({:.3} s)", out.display(), render.stats.wall_time.as_secs_f64());
     Ok(())
+}
+
+fn sdf(args: SdfArgs) -> Result<(), Error> {
+    use sphere::probe::{self, PointFormat};
+    use std::io::{Read, Write};
+    let format = PointFormat::from_name(&args.format).expect("clap checked the name");
+    let scene = Scene::load(&args.scene)?;
+    let convention = args.rotation_convention.as_deref().and_then(RotationConvention::from_name);
+    let object = probe::object(&scene, args.object, convention.unwrap_or(scene.settings.rotation_convention))?;
+    let io = |file: &Path, e: std::io::Error| Error::Io { file: file.display().to_string(), message: e.to_string() };
+    let stdio = |p: &Option<PathBuf>| p.as_ref().is_none_or(|p| p.as_os_str() == "-");
+    let input = if stdio(&args.input) {
+        let mut buf = Vec::new();
+        std::io::stdin().read_to_end(&mut buf).map_err(|e| io(Path::new("<stdin>"), e))?;
+        buf
+    } else {
+        let path = args.input.as_ref().expect("not stdin");
+        std::fs::read(path).map_err(|e| io(path, e))?
+    };
+    let points = probe::read_points(&input, format)?;
+    let bytes = probe::write_distances(&probe::distances(&object, &points), format);
+    if stdio(&args.output) {
+        std::io::stdout().write_all(&bytes).map_err(|e| io(Path::new("<stdout>"), e))
+    } else {
+        let path = args.output.as_ref().expect("not stdout");
+        std::fs::write(path, bytes).map_err(|e| io(path, e))
+    }
 }
 
 /// A progress bar on stderr once a render has taken more than a moment, and
