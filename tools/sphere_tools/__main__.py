@@ -1,0 +1,3 @@
+from sphere_tools.cli import main
+
+raise SystemExit(main())

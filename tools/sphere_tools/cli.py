@@ -1,0 +1,188 @@
+"""`tools/sphere-tools VERB ...`: one entry point for the reference renderer and the checks around it."""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from sphere_tools.ours import REPO
+
+REPORTS = REPO / "target" / "reference-report"
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    w, _, h = text.lower().partition("x")
+    try:
+        size = int(w), int(h)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 320x180, got {text!r}") from None
+    if min(size) < 1:
+        raise argparse.ArgumentTypeError(f"sizes must be positive, got {text!r}")
+    return size
+
+
+def cmd_reference(args) -> int:
+    from sphere_tools import references
+
+    if args.all:
+        if args.scene or args.output:
+            sys.exit("reference --all takes no SCENE or -o: it writes reference/NAME.exr for every scenes/NAME.json")
+        references.regenerate(size=args.size or references.SIZE, spp=args.spp or references.SPP)
+        print(f"wrote {references.MANIFEST.relative_to(REPO)}")
+        return 0
+    if not args.scene:
+        sys.exit("reference: give a SCENE (or --all)")
+    scene = Path(args.scene)
+    out = Path(args.output or f"{scene.stem}.ref.exr")
+    entry = references.render_to(
+        scene, out, args.size, args.spp, args.shadows, args.max_depth, args.rotation_convention, args.segments
+    )
+    if entry["soft_shadows_replaced"]:
+        print("note: soft shadows have no ray-traced equivalent; rendered hard shadows (compare with --shadows hard)")
+    print(f"wrote {out} ({entry['width']}x{entry['height']}, spp {entry['spp']}, {entry['seconds']:.2f} s)")
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from sphere_tools import metrics, thresholds
+
+    ours, ref = Path(args.ours), Path(args.ref)
+    out_dir = Path(args.out) if args.out else REPORTS / ours.stem
+    out_dir.mkdir(parents=True, exist_ok=True)
+    m, maps = metrics.compare_files(ours, ref, args.exposure)
+    scene = args.scene or (ref.stem if ref.resolve().parent == (REPO / "reference") else None)
+    failures = thresholds.check(scene, m) if scene in thresholds.THRESHOLDS else None
+    m_out = dict(m, ours=str(ours), reference=str(ref), thresholds_scene=scene if failures is not None else None)
+    metrics.dump(m_out, out_dir / "metrics.json")
+    images = metrics.write_maps(maps, out_dir)
+    if args.html:
+        title = f"{ours.name} vs {ref.name}"
+        metrics.write_html(out_dir / "index.html", m, images, title, failures)
+    print(summary(m))
+    print(
+        f"wrote {out_dir / 'metrics.json'}, {images['diff']}, {images['flip']}" + (", index.html" if args.html else "")
+    )
+    if failures is not None:
+        if failures:
+            print(f"FAILS the thresholds of {scene}:")
+            for line in failures:
+                print(f"  {line}")
+            return 1
+        print(f"within the thresholds of {scene}")
+    return 0
+
+
+def summary(m: dict) -> str:
+    return (
+        f"PSNR {m['psnr']:.2f} dB  SSIM {m['ssim']:.4f}  FLIP {m['flip']:.4f}  "
+        f">1/255 {m['frac_gt1']:.4%}  >8/255 {m['frac_gt8']:.4%}  IoU min {m['iou_min']:.4f}\n"
+        f"edge band {m['edge_band_fraction']:.2%} of pixels: interior PSNR {m['interior_psnr']:.2f} dB, "
+        f">8/255 {m['interior_frac_gt8']:.4%}; band PSNR {m['band_psnr']:.2f} dB, >8/255 {m['band_frac_gt8']:.2%}"
+    )
+
+
+def cmd_sdfcheck(args) -> int:
+    from sphere_tools import sdfcheck
+
+    report = sdfcheck.run(
+        kinds=args.kinds, segments=args.segments, points=args.points, seed=args.seed, backend=args.backend, log=print
+    )
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
+    failed = [k for k, r in report.items() if not r["ok"]]
+    print("sdfcheck: " + ("all kinds pass" if not failed else "FAILED: " + ", ".join(failed)))
+    return 1 if failed else 0
+
+
+def cmd_track(args) -> int:
+    from sphere_tools import track
+
+    track.track(scenes=args.scenes, engines=args.engines, precisions=args.precisions, log=print)
+    return 0
+
+
+def cmd_history(args) -> int:
+    from sphere_tools import track
+
+    return track.history(Path(args.metrics), Path(args.plot), log=print)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="sphere-tools",
+        description="Independent checks of sphere: reference renders (Mitsuba/Dr.Jit), image metrics, SDF checks "
+        "against manifold3d meshes, metrics over commits. See docs/reference.md.",
+    )
+    sub = p.add_subparsers(dest="verb", required=True)
+
+    r = sub.add_parser("reference", help="render the Mitsuba/Dr.Jit reference of a scene (EXR)")
+    r.description = (
+        "Render the reference image of a scene: linear R, G, B plus depth, normal and object_id layers, as "
+        "`sphere render` writes them. Soft shadows are rendered hard (no ray-traced equivalent)."
+    )
+    r.add_argument("scene", nargs="?", help="scene JSON")
+    r.add_argument("-o", "--output", help="output EXR (default SCENE.ref.exr)")
+    r.add_argument("--all", action="store_true", help="regenerate reference/NAME.exr for every scenes/*.json")
+    r.add_argument("--size", type=parse_size, metavar="WxH", help="image size (default: the scene's; --all: 320x180)")
+    r.add_argument("--spp", type=int, metavar="N", help="N×N samples per pixel (default: the scene's; --all: 3)")
+    r.add_argument("--shadows", choices=["none", "hard"], help="shadows (default: the scene's, soft → hard)")
+    r.add_argument("--max-depth", type=int, metavar="N", help="reflection depth (default: the scene's)")
+    r.add_argument("--rotation-convention", choices=["course", "sphere"], help="default: the scene's")
+    r.add_argument("--segments", type=int, metavar="N", help="circular segments of curved meshes (default 256)")
+    r.set_defaults(func=cmd_reference)
+
+    c = sub.add_parser("compare", help="metrics, diff and FLIP maps of ours against a reference")
+    c.description = (
+        "Compare two EXR images (ours first): PSNR, SSIM, mean FLIP, per-object silhouette IoU, fractions of pixels "
+        "off by more than 1/255 and 8/255, each also split into edge band and interior. Writes metrics.json, "
+        "diff.png and flip.png (and index.html with --html) to --out. Against a committed reference/NAME.exr, "
+        "checks the thresholds of NAME and exits 1 if they fail."
+    )
+    c.add_argument("ours", help="our EXR (sphere render -o X.exr)")
+    c.add_argument("ref", help="reference EXR")
+    c.add_argument("--out", help="output folder (default target/reference-report/OURS-STEM)")
+    c.add_argument("--html", action="store_true", help="also write index.html: ours / reference / diff side by side")
+    c.add_argument("--exposure", type=float, default=1.0, help="exposure before the tone map (default 1)")
+    c.add_argument("--scene", help="scene name whose thresholds apply (default: the reference's file name)")
+    c.set_defaults(func=cmd_compare)
+
+    s = sub.add_parser("sdfcheck", help="our SDFs against signed distances to manifold3d meshes")
+    s.description = (
+        "For each kind, at several sizes and rotations, sample points near the surface, inside, outside and far "
+        "away; compare `sphere sdf` with trimesh's signed distance to the kind's manifold3d mesh. Reports sign "
+        "agreement, max and 99th-percentile error relative to the mesh's tessellation bound, and the sphere-tracing "
+        "bound |sdf| <= distance + tolerance (and >= for exact SDFs, outside). Exits 1 if a kind fails."
+    )
+    s.add_argument("--kinds", nargs="+", help="kinds to check (default: all but plane)")
+    s.add_argument("--segments", type=int, default=128, help="circular segments of curved meshes (default 128)")
+    s.add_argument("--points", type=int, default=400, help="points per class per configuration (default 400)")
+    s.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    s.add_argument("--backend", choices=["igl", "trimesh"], default="igl", help="mesh distances (default igl)")
+    s.add_argument("--json", help="also write the report as JSON")
+    s.set_defaults(func=cmd_sdfcheck)
+
+    t = sub.add_parser("track", help="render with every engine and precision, append metrics to metrics.jsonl")
+    t.description = (
+        "Render every scene with a committed reference with each engine and precision that `sphere` has, at the "
+        "reference's size and samples, compare, and append one JSON line per (commit, scene, engine, precision) "
+        "to reference/metrics.jsonl."
+    )
+    t.add_argument("--scenes", nargs="+", help="scene names (default: every scene with a reference)")
+    t.add_argument("--engines", nargs="+", help="engines (default: every engine `sphere render --help` lists)")
+    t.add_argument("--precisions", nargs="+", help="precisions (default: f64 f32)")
+    t.set_defaults(func=cmd_track)
+
+    h = sub.add_parser("history", help="plot metrics over commits; exit 1 on a regression")
+    h.description = (
+        "Plot each tracked metric over commits (PNG) and exit 1 if the newest commit's figure is worse than the "
+        "previous commit's for the same scene, engine and precision by more than the tolerance in track.py."
+    )
+    h.add_argument("--metrics", default=str(REPO / "reference" / "metrics.jsonl"), help="JSON lines file")
+    h.add_argument("--plot", default=str(REPORTS / "history.png"), help="output PNG")
+    h.set_defaults(func=cmd_history)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.func(args)

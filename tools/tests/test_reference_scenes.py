@@ -1,0 +1,65 @@
+"""Every scene in scenes/ has a committed reference, and our baseline f64 render matches it within the thresholds
+of sphere_tools/thresholds.py. The deliberately wrong variants must fail those same thresholds."""
+
+import json
+
+import pytest
+
+from sphere_tools import references, thresholds
+from sphere_tools.cli import summary
+
+SCENES = references.scene_names()
+
+
+def test_every_scene_has_a_current_reference(manifest):
+    assert SCENES, "no scenes found"
+    for name in SCENES:
+        assert (references.REFERENCES / f"{name}.exr").exists(), f"reference/{name}.exr missing"
+        entry = manifest["scenes"].get(name)
+        assert entry is not None, f"{name} is not in reference/manifest.json"
+        scene = references.SCENES / f"{name}.json"
+        assert entry["scene_sha256"] == references.sha256(scene), (
+            f"scenes/{name}.json changed since its reference was made: regenerate it with "
+            f"`tools/sphere-tools reference --all` (never to make a test pass; see docs/reference.md)"
+        )
+        assert name in thresholds.THRESHOLDS, f"no thresholds for {name} in tools/sphere_tools/thresholds.py"
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_matches_reference(name, render_vs_reference):
+    m = render_vs_reference(name)
+    print(f"{name}: {summary(m)}")
+    failures = thresholds.check(name, m)
+    assert not failures, f"{name}: " + "; ".join(failures) + "\n" + json.dumps(m, indent=1)
+
+
+def _swapped_cone(tmp_path):
+    """cone.json with the cone's params in the wrong order: [r_top, r_bottom, half_height]."""
+    doc = json.loads((references.SCENES / "cone.json").read_text())
+    for obj in doc["objects"]:
+        if obj["kind"] == "cone":
+            p = obj["params"]
+            obj["params"] = [p[1], p[0], p[2]] if isinstance(p, list) else [p["r_top"], p["r_bottom"], p["half_height"]]
+    path = tmp_path / "cone_swapped.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+WRONG = {
+    "the other rotation convention": ("torus", None, ["--rotation-convention", "sphere"]),
+    "the cone's radii swapped": ("cone", _swapped_cone, []),
+    "shadows off": ("sphere", None, ["--shadows", "none"]),
+    "one reflection bounce too few": ("reflective", None, ["--max-depth", "{depth_minus}"]),
+    "one reflection bounce too many": ("reflective", None, ["--max-depth", "{depth_plus}"]),
+}
+
+
+@pytest.mark.parametrize("what", list(WRONG))
+def test_a_wrong_variant_fails(what, render_vs_reference, manifest, tmp_path):
+    name, make_scene, extra = WRONG[what]
+    depth = manifest["scenes"][name]["max_depth"]
+    extra = [x.format(depth_minus=depth - 1, depth_plus=depth + 1) for x in extra]
+    m = render_vs_reference(name, make_scene(tmp_path) if make_scene else None, extra)
+    failures = thresholds.check(name, m)
+    print(f"{what} ({name} {' '.join(extra)}): {summary(m)}\n  fails: {failures}")
+    assert failures, f"{what}: the comparison with reference/{name}.exr did not notice"
