@@ -55,7 +55,7 @@ pub fn object(scene: &Scene, index: usize, convention: RotationConvention) -> Re
 pub fn read_points(input: &[u8], format: PointFormat) -> Result<Vec<[f64; 3]>> {
     match format {
         PointFormat::F64 => {
-            if input.len() % 24 != 0 {
+            if !input.len().is_multiple_of(24) {
                 return Err(bad_input(format!(
                     "{} bytes is not a whole number of f64 triples (24 bytes each)",
                     input.len()
