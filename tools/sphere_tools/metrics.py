@@ -70,10 +70,10 @@ def compare_channels(ours: dict, ref: dict, exposure: float = 1.0):
     interior = ~band
     everywhere = np.ones_like(band)
 
-    flip_map, flip_mean, _ = flip_evaluator.evaluate(b.astype(np.float32) / 255.0, a.astype(np.float32) / 255.0, "LDR")
-    flip_map = np.asarray(flip_map, dtype=np.float64)
-    if flip_map.ndim == 3:
-        flip_map = flip_map[..., 0] if flip_map.shape[-1] == 1 else flip_map.mean(axis=-1)
+    # The error values themselves (applyMagma=False): the default returns the magma-coloured picture.
+    ldr_ref, ldr_ours = b.astype(np.float32) / 255.0, a.astype(np.float32) / 255.0
+    flip_map, flip_mean, _ = flip_evaluator.evaluate(ldr_ref, ldr_ours, "LDR", applyMagma=False)
+    flip_map = np.asarray(flip_map, dtype=np.float64).reshape(a.shape[:2])
 
     ious = {}
     for obj in sorted(set(np.unique(ids_a)) | set(np.unique(ids_b))):

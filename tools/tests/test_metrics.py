@@ -52,3 +52,16 @@ def test_a_colour_change_in_the_interior():
     rgb2[5:10, 5:10] = 0.3
     m, _ = metrics.compare_channels(_channels(rgb, ids), _channels(rgb2, ids))
     assert m["edge_band_fraction"] == 0 and m["interior_frac_gt8"] == 25 / 900 and m["psnr"] < 40
+
+
+def test_band_and_interior_split_the_full_figures():
+    rng = np.random.default_rng(1)
+    rgb = rng.uniform(0, 1, (40, 50, 3))
+    ids = np.zeros((40, 50))
+    ids[5:25, 10:30] = 1
+    rgb2 = np.clip(rgb + rng.normal(0, 0.02, rgb.shape), 0, 1)
+    m, maps = metrics.compare_channels(_channels(rgb, ids), _channels(rgb2, ids))
+    band = m["edge_band_fraction"]
+    assert np.isclose(maps["flip"].mean(), m["flip"], rtol=1e-5)  # the map holds FLIP values, not colours
+    assert np.isclose(band * m["band_flip"] + (1 - band) * m["interior_flip"], m["flip"], rtol=1e-5)
+    assert np.isclose(band * m["band_frac_gt1"] + (1 - band) * m["interior_frac_gt1"], m["frac_gt1"])
