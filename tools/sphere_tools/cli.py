@@ -27,7 +27,10 @@ def cmd_reference(args) -> int:
     if args.all:
         if args.scene or args.output:
             sys.exit("reference --all takes no SCENE or -o: it writes reference/NAME.exr for every scenes/NAME.json")
-        references.regenerate(size=args.size or references.SIZE, spp=args.spp or references.SPP)
+        unknown = sorted(set(args.only or []) - set(references.scene_names()))
+        if unknown:
+            sys.exit(f"reference --only: no such scene in scenes/: {', '.join(unknown)}")
+        references.regenerate(args.only, size=args.size or references.SIZE, spp=args.spp or references.SPP)
         print(f"wrote {references.MANIFEST.relative_to(REPO)}")
         return 0
     if not args.scene:
@@ -81,6 +84,27 @@ def summary(m: dict) -> str:
     )
 
 
+def cmd_measure(args) -> int:
+    """Our baseline f64 render of each scene against its reference, printed as MEASURED entries."""
+    import tempfile
+
+    from sphere_tools import metrics, ours, references, thresholds
+
+    manifest = references.load_manifest()
+    names = args.scenes or sorted(manifest["scenes"])
+    keys = list(next(iter(thresholds.MEASURED.values())))
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in names:
+            entry = manifest["scenes"][name]
+            out = Path(tmp) / f"{name}.exr"
+            size = (entry["width"], entry["height"])
+            ours.render(REPO / entry["scene"], out, size=size, spp=entry["spp"], shadows=entry["shadows"])
+            m, _ = metrics.compare_files(out, references.REFERENCES / f"{name}.exr")
+            figures = ", ".join(f'"{k}": {float(f"{m[k]:.5g}")!r}' for k in keys)
+            print(f'    "{name}": {{{figures}}},')
+    return 0
+
+
 def cmd_sdfcheck(args) -> int:
     from sphere_tools import sdfcheck
 
@@ -123,6 +147,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scene", nargs="?", help="scene JSON")
     r.add_argument("-o", "--output", help="output EXR (default SCENE.ref.exr)")
     r.add_argument("--all", action="store_true", help="regenerate reference/NAME.exr for every scenes/*.json")
+    r.add_argument("--only", nargs="+", metavar="NAME", help="with --all: only these scenes (e.g. a new one)")
     r.add_argument("--size", type=parse_size, metavar="WxH", help="image size (default: the scene's; --all: 320x180)")
     r.add_argument("--spp", type=int, metavar="N", help="N×N samples per pixel (default: the scene's; --all: 3)")
     r.add_argument("--shadows", choices=["none", "hard"], help="shadows (default: the scene's, soft → hard)")
@@ -145,6 +170,14 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--exposure", type=float, default=1.0, help="exposure before the tone map (default 1)")
     c.add_argument("--scene", help="scene name whose thresholds apply (default: the reference's file name)")
     c.set_defaults(func=cmd_compare)
+
+    ms = sub.add_parser("measure", help="print our figures against the references, as thresholds.MEASURED entries")
+    ms.description = (
+        "Render every scene with a reference (baseline, f64, the reference's settings), compare, and print the "
+        "figures in the form of MEASURED in thresholds.py: for a new scene or after a deliberate image change."
+    )
+    ms.add_argument("scenes", nargs="*", help="scene names (default: every scene with a reference)")
+    ms.set_defaults(func=cmd_measure)
 
     s = sub.add_parser("sdfcheck", help="our SDFs against signed distances to manifold3d meshes")
     s.description = (
