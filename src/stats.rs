@@ -21,6 +21,9 @@ pub struct Counters {
     pub rays_at_step_limit: u64,
     /// Pixels with at least one camera ray that ran out of steps.
     pub pixels_at_step_limit: u64,
+    /// Floating-point operations, in a build with the `flops` feature
+    /// (see `flops.rs`); 0 otherwise.
+    pub flops: u64,
 }
 
 impl Counters {
@@ -38,6 +41,7 @@ impl AddAssign for Counters {
         self.sdf_evals += o.sdf_evals;
         self.rays_at_step_limit += o.rays_at_step_limit;
         self.pixels_at_step_limit += o.pixels_at_step_limit;
+        self.flops += o.flops;
     }
 }
 
@@ -75,6 +79,17 @@ impl Stats {
             rl = c.rays_at_step_limit,
             pl = c.pixels_at_step_limit,
             rps = if secs > 0.0 { rays as f64 / secs } else { 0.0 },
-        )
+        ) + &self.flops_report(pixels)
+    }
+
+    /// The flop lines of a counting build (nothing in a normal build). The
+    /// time of a counting build is not the engine's, so no rate is given
+    /// here: `tools/flops` divides by the normal build's time.
+    fn flops_report(&self, pixels: u64) -> String {
+        if !cfg!(feature = "flops") {
+            return String::new();
+        }
+        let f = self.counters.flops;
+        format!("\nflops: {f} ({:.1} per pixel)", if pixels == 0 { 0.0 } else { f as f64 / pixels as f64 })
     }
 }

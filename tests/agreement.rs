@@ -33,8 +33,12 @@ fn scenes() -> Vec<(String, Scene)> {
 }
 
 fn render_with(scene: &Scene, engine: &str, precision: Precision) -> Image {
+    render_culled(scene, engine, precision, true)
+}
+
+fn render_culled(scene: &Scene, engine: &str, precision: Precision, culling: bool) -> Image {
     let settings = Settings { width: 80, height: 45, spp: 1, ..scene.settings.clone() };
-    let options = RenderOptions { engine: engine.into(), precision, threads: None, culling: true };
+    let options = RenderOptions { engine: engine.into(), precision, threads: None, culling };
     render(scene, &settings, &options, &|_| {}).unwrap().image
 }
 
@@ -79,4 +83,25 @@ fn engines_agree_with_the_baseline() {
         }
     }
     assert!(failures.is_empty(), "engines disagree with the baseline: {failures:#?}");
+}
+
+/// Culling changes which objects a march evaluates, so steps are longer
+/// (never past a surface) and a march stops at a slightly different point
+/// within epsilon of the same surface: the image must stay that of the full
+/// evaluation, with no pixel on another object.
+#[test]
+fn culling_keeps_the_image() {
+    let mut failures = Vec::new();
+    for (name, scene) in scenes() {
+        for precision in [Precision::F64, Precision::F32] {
+            let full = render_culled(&scene, "simd", precision, false);
+            let culled = render_culled(&scene, "simd", precision, true);
+            let (w1, w8, edges) = compare(&full, &culled);
+            println!("{name:>13} simd {}: culled vs full within 1/255 {w1:.4}, within 8/255 {w8:.4}", precision.name());
+            if w1 < F64_WITHIN_1 || edges > 0.0 {
+                failures.push(format!("{name} {}: {w1:.4}, other object {edges:.4}", precision.name()));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "culling changes images: {failures:#?}");
 }

@@ -84,6 +84,8 @@ pub struct Work {
     pub reflection_rays: u64,
     pub steps: u64,
     pub sdf_evals: u64,
+    /// Floating-point operations (0 unless built with the `flops` feature).
+    pub flops: u64,
 }
 
 impl From<Counters> for Work {
@@ -94,6 +96,7 @@ impl From<Counters> for Work {
             reflection_rays: c.reflection_rays,
             steps: c.steps,
             sdf_evals: c.sdf_evals,
+            flops: c.flops,
         }
     }
 }
@@ -252,6 +255,7 @@ pub fn run(plan: &Plan, event: &mut dyn FnMut(Event)) -> Result<Report> {
             engine: c.engine.clone(),
             precision: Precision::from_name(c.precision).expect("a precision name"),
             threads: Some(c.threads),
+            culling: true,
         };
         let r = engine::render(s, &settings, &options, &|_| {})?;
         Ok((r.stats.wall_time.as_secs_f64(), r.stats.counters))

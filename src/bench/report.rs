@@ -6,7 +6,7 @@ use super::{Config, Interval, LEVEL, Ratio, Report};
 use std::fmt::Write;
 
 /// The CSV header, in order.
-pub const CSV_COLUMNS: [&str; 30] = [
+pub const CSV_COLUMNS: [&str; 31] = [
     "scene",
     "objects",
     "width",
@@ -31,6 +31,7 @@ pub const CSV_COLUMNS: [&str; 30] = [
     "reflection_rays",
     "steps",
     "sdf_evals",
+    "flops",
     "cpu",
     "cores",
     "cpu_mhz",
@@ -166,7 +167,7 @@ pub fn to_csv(report: &Report) -> String {
             _ => String::new(),
         };
         let w = &r.work;
-        let fields: [String; 30] = [
+        let fields: [String; 31] = [
             c.scene.clone(),
             c.objects.to_string(),
             c.width.to_string(),
@@ -191,6 +192,7 @@ pub fn to_csv(report: &Report) -> String {
             w.reflection_rays.to_string(),
             w.steps.to_string(),
             w.sdf_evals.to_string(),
+            w.flops.to_string(),
             m.cpu.clone(),
             m.cores.to_string(),
             m.cpu_mhz.map(|x| format!("{x:.0}")).unwrap_or_default(),

@@ -31,8 +31,8 @@ impl Engine for Algorithmic {
 
     fn render(&self, job: &Job) -> (Image, Counters) {
         match job.precision {
-            Precision::F64 => render_in::<f64>(job),
-            Precision::F32 => render_in::<f32>(job),
+            Precision::F64 => render_in::<super::F64>(job),
+            Precision::F32 => render_in::<super::F32>(job),
         }
     }
 }

@@ -21,6 +21,17 @@ pub use algorithmic::Algorithmic;
 pub use baseline::Baseline;
 pub use simd::Simd;
 
+/// The scalar engines' number types: plain floats, or in a build with the
+/// `flops` feature, floats that count their operations.
+#[cfg(not(feature = "flops"))]
+pub(crate) type F64 = f64;
+#[cfg(not(feature = "flops"))]
+pub(crate) type F32 = f32;
+#[cfg(feature = "flops")]
+pub(crate) type F64 = crate::flops::Counted<f64>;
+#[cfg(feature = "flops")]
+pub(crate) type F32 = crate::flops::Counted<f32>;
+
 /// The number type the march and shading run in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Precision {
@@ -147,7 +158,10 @@ where
         .with_max_len(1)
         .enumerate()
         .map(|(y, pixels)| {
-            let c = row(y as u32, pixels);
+            let mut c = row(y as u32, pixels);
+            // This row's operations, counted on this thread (0 unless built
+            // with the `flops` feature).
+            c.flops += crate::flops::take();
             (job.progress)(done.fetch_add(1, Ordering::Relaxed) + 1);
             c
         })

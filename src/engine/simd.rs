@@ -251,18 +251,33 @@ impl<'a> PacketTracer<'a> {
         }
     }
 
-    /// Chooses the objects the packet `rays` evaluates from now on.
+    /// Chooses the objects the packet `rays` evaluates from now on: those
+    /// whose bound some ray passes within `reach` of.
     #[inline(always)]
-    fn select<L: Packet>(&self, rays: &Rays<L>, c: &mut Candidates) {
+    fn select<L: Packet>(&self, rays: &Rays<L>, reach: f64, c: &mut Candidates) {
+        let cull = self.cull.map(|margin| margin + reach);
+        self.fill(rays, cull, c);
+        if cull.is_some() && !c.lists[7].is_empty() {
+            // The Mandelbulb's estimator is not a distance: where a ray hits
+            // it depends on every step before, and its normals (differences
+            // of the estimator at the hit) on where exactly that is. A packet
+            // that can reach one is not culled, so that it steps exactly as
+            // without culling and renders the same image.
+            self.fill(rays, None, c);
+        }
+    }
+
+    #[inline(always)]
+    fn fill<L: Packet>(&self, rays: &Rays<L>, cull: Option<f64>, c: &mut Candidates) {
         let [a, b, cc, d, e, f, g, h] = &mut c.lists;
-        self.planes.select(rays, self.cull, a);
-        self.spheres.select(rays, self.cull, b);
-        self.boxes.select(rays, self.cull, cc);
-        self.tori.select(rays, self.cull, d);
-        self.cones.select(rays, self.cull, e);
-        self.octahedra.select(rays, self.cull, f);
-        self.frames.select(rays, self.cull, g);
-        self.bulbs.select(rays, self.cull, h);
+        self.planes.select(rays, cull, a);
+        self.spheres.select(rays, cull, b);
+        self.boxes.select(rays, cull, cc);
+        self.tori.select(rays, cull, d);
+        self.cones.select(rays, cull, e);
+        self.octahedra.select(rays, cull, f);
+        self.frames.select(rays, cull, g);
+        self.bulbs.select(rays, cull, h);
     }
 
     /// Distance to the selected objects and the nearest one's id (−1 for
@@ -283,14 +298,24 @@ impl<'a> PacketTracer<'a> {
         (best, id)
     }
 
-    /// Sphere tracing for the active lanes; `steps` counts each lane's steps.
+    /// Sphere tracing for the active lanes; `px.steps` counts each lane's
+    /// steps. (Each of these big pieces is compiled once per lane type, see
+    /// [`isa::vectorized`].)
+    #[inline(never)]
+    fn march<L: Packet>(&self, o: Vec3<L>, d: Vec3<L>, active: L::Mask, px: &mut PacketCounts<L>) -> March<L> {
+        isa::vectorized::<L, _>(
+            #[inline(always)]
+            || self.march_in(o, d, active, px),
+        )
+    }
+
     #[inline(always)]
-    fn march<L: Packet>(&self, o: Vec3<L>, d: Vec3<L>, mut active: L::Mask, px: &mut PacketCounts<L>) -> March<L> {
+    fn march_in<L: Packet>(&self, o: Vec3<L>, d: Vec3<L>, mut active: L::Mask, px: &mut PacketCounts<L>) -> March<L> {
         let eps = L::of(self.settings.epsilon);
         let max_t = L::of(self.settings.max_distance);
         let (zero, one) = (L::of(0.0), L::of(1.0));
         let c = &mut *px.candidates;
-        self.select(&Rays { o, d, t_max: max_t, active }, c);
+        self.select(&Rays { o, d, t_max: max_t, active }, 0.0, c);
         let (per_step, steps_before) = (c.count(), px.steps);
         let mut t = zero;
         let mut id = L::of(-1.0);
@@ -313,8 +338,16 @@ impl<'a> PacketTracer<'a> {
     }
 
     /// Unit normals (facing the rays) of each lane's hit object at `p`.
-    #[inline(always)]
+    #[inline(never)]
     fn normals<L: Packet>(&self, p: Vec3<L>, d: Vec3<L>, id: L, hit: L::Mask) -> Vec3<L> {
+        isa::vectorized::<L, _>(
+            #[inline(always)]
+            || self.normals_in(p, d, id, hit),
+        )
+    }
+
+    #[inline(always)]
+    fn normals_in<L: Packet>(&self, p: Vec3<L>, d: Vec3<L>, id: L, hit: L::Mask) -> Vec3<L> {
         let zero = L::of(0.0);
         let h = L::of(self.settings.epsilon);
         let dx = Vec3::new(h, zero, zero);
@@ -341,8 +374,16 @@ impl<'a> PacketTracer<'a> {
     }
 
     /// Light arriving along `l` over `dist` from `q`, per lane (1 = all).
+    #[inline(never)]
+    fn visibility<L: Packet>(&self, q: Vec3<L>, l: Vec3<L>, dist: L, active: L::Mask, px: &mut PacketCounts<L>) -> L {
+        isa::vectorized::<L, _>(
+            #[inline(always)]
+            || self.visibility_in(q, l, dist, active, px),
+        )
+    }
+
     #[inline(always)]
-    fn visibility<L: Packet>(
+    fn visibility_in<L: Packet>(
         &self,
         q: Vec3<L>,
         l: Vec3<L>,
@@ -358,8 +399,17 @@ impl<'a> PacketTracer<'a> {
         };
         px.counters.shadow_rays += count::<L>(active);
         let eps = L::of(self.settings.epsilon);
+        // A soft shadow darkens by k·d/t wherever an object passes within
+        // d < t/k of the ray, hit or not: with soft shadows every object
+        // within dist/k of the segment counts.
+        let reach = match self.settings.shadows {
+            Shadows::Soft { k } => {
+                (0..L::LANES).filter(|&i| L::mask_lane(active, i)).map(|i| dist.lane(i)).fold(0.0, f64::max) / k
+            }
+            _ => 0.0,
+        };
         let c = &mut *px.candidates;
-        self.select(&Rays { o: q, d: l, t_max: dist, active }, c);
+        self.select(&Rays { o: q, d: l, t_max: dist, active }, reach, c);
         let (per_step, steps_before) = (c.count(), px.steps);
         let mut t = zero;
         let mut vis = one;
@@ -529,63 +579,60 @@ impl isa::RowKernel for PacketTracer<'_> {
         // closure there would be compiled without this kernel's target
         // features.
         let mut candidates = CANDIDATES.take();
-        {
-            for x0 in (0..width).step_by(L::LANES) {
-                let live = L::mask_from_fn(|i| x0 + i < width);
-                let xs = L::from_fn(|i| (x0 + i) as f64);
-                let mut px =
-                    PacketCounts { steps: L::of(0.0), counters: Counters::default(), candidates: &mut candidates };
-                let mut sum = Vec3::<L>::zero();
-                let mut at_limit = L::mask_from_fn(|_| false);
-                let mut aov: Option<(March<L>, Vec3<L>)> = None;
-                for b in 0..n {
-                    for a in 0..n {
-                        // The film position in f64, rounded once, as the scalar
-                        // engines compute it.
-                        let u = L::from_fn(|i| (x0 + i) as f64 + (a as f64 + 0.5) / n as f64);
-                        let v = L::of(y as f64 + (b as f64 + 0.5) / n as f64);
-                        let d = self.camera.direction(u, v);
-                        px.counters.primary_rays += count::<L>(live);
-                        let (radiance, m, normal) = self.radiance(d, live, &mut px);
-                        at_limit = at_limit | m.at_limit;
-                        sum = sum + radiance;
-                        if n % 2 == 1 && a == n / 2 && b == n / 2 {
-                            aov = Some((m, normal));
-                        }
+        for x0 in (0..width).step_by(L::LANES) {
+            let live = L::mask_from_fn(|i| x0 + i < width);
+            let xs = L::from_fn(|i| (x0 + i) as f64);
+            let mut px = PacketCounts { steps: L::of(0.0), counters: Counters::default(), candidates: &mut candidates };
+            let mut sum = Vec3::<L>::zero();
+            let mut at_limit = L::mask_from_fn(|_| false);
+            let mut aov: Option<(March<L>, Vec3<L>)> = None;
+            for b in 0..n {
+                for a in 0..n {
+                    // The film position in f64, rounded once, as the scalar
+                    // engines compute it.
+                    let u = L::from_fn(|i| (x0 + i) as f64 + (a as f64 + 0.5) / n as f64);
+                    let v = L::of(y as f64 + (b as f64 + 0.5) / n as f64);
+                    let d = self.camera.direction(u, v);
+                    px.counters.primary_rays += count::<L>(live);
+                    let (radiance, m, normal) = self.radiance(d, live, &mut px);
+                    at_limit = at_limit | m.at_limit;
+                    sum = sum + radiance;
+                    if n % 2 == 1 && a == n / 2 && b == n / 2 {
+                        aov = Some((m, normal));
                     }
                 }
-                if aov.is_none() {
-                    // Even spp: one more ray through the pixel centres, unshaded.
-                    let d = self.camera.direction(xs + L::of(0.5), L::of(y as f64 + 0.5));
-                    px.counters.primary_rays += count::<L>(live);
-                    let m = self.march(Vec3::of(self.camera.origin), d, live, &mut px);
-                    px.counters.rays_at_step_limit += count::<L>(m.at_limit);
-                    at_limit = at_limit | m.at_limit;
-                    let p = Vec3::of(self.camera.origin) + d * m.t;
-                    let normal = if m.hit.any() { self.normals(p, d, m.id, m.hit) } else { Vec3::zero() };
-                    px.counters.sdf_evals += 6 * count::<L>(m.hit);
-                    aov = Some((m, normal));
-                }
-                let (m, normal) = aov.expect("set above");
-                let mean = sum * L::of(1.0 / (n * n) as f64);
-                for i in 0..L::LANES.min(width - x0) {
-                    let hit = L::mask_lane(m.hit, i);
-                    out[x0 + i] = Pixel {
-                        rgb: [mean.x.lane(i) as f32, mean.y.lane(i) as f32, mean.z.lane(i) as f32],
-                        depth: if hit { m.t.lane(i) as f32 } else { f32::INFINITY },
-                        normal: if hit {
-                            [normal.x.lane(i) as f32, normal.y.lane(i) as f32, normal.z.lane(i) as f32]
-                        } else {
-                            [0.0; 3]
-                        },
-                        object_id: if hit { m.id.lane(i) as f32 } else { Pixel::MISS_ID },
-                        steps: px.steps.lane(i) as f32,
-                    };
-                }
-                px.counters.steps += px.steps.sum() as u64;
-                px.counters.pixels_at_step_limit += count::<L>(at_limit & live);
-                counters += px.counters;
             }
+            if aov.is_none() {
+                // Even spp: one more ray through the pixel centres, unshaded.
+                let d = self.camera.direction(xs + L::of(0.5), L::of(y as f64 + 0.5));
+                px.counters.primary_rays += count::<L>(live);
+                let m = self.march(Vec3::of(self.camera.origin), d, live, &mut px);
+                px.counters.rays_at_step_limit += count::<L>(m.at_limit);
+                at_limit = at_limit | m.at_limit;
+                let p = Vec3::of(self.camera.origin) + d * m.t;
+                let normal = if m.hit.any() { self.normals(p, d, m.id, m.hit) } else { Vec3::zero() };
+                px.counters.sdf_evals += 6 * count::<L>(m.hit);
+                aov = Some((m, normal));
+            }
+            let (m, normal) = aov.expect("set above");
+            let mean = sum * L::of(1.0 / (n * n) as f64);
+            for i in 0..L::LANES.min(width - x0) {
+                let hit = L::mask_lane(m.hit, i);
+                out[x0 + i] = Pixel {
+                    rgb: [mean.x.lane(i) as f32, mean.y.lane(i) as f32, mean.z.lane(i) as f32],
+                    depth: if hit { m.t.lane(i) as f32 } else { f32::INFINITY },
+                    normal: if hit {
+                        [normal.x.lane(i) as f32, normal.y.lane(i) as f32, normal.z.lane(i) as f32]
+                    } else {
+                        [0.0; 3]
+                    },
+                    object_id: if hit { m.id.lane(i) as f32 } else { Pixel::MISS_ID },
+                    steps: px.steps.lane(i) as f32,
+                };
+            }
+            px.counters.steps += px.steps.sum() as u64;
+            px.counters.pixels_at_step_limit += count::<L>(at_limit & live);
+            counters += px.counters;
         }
         CANDIDATES.set(candidates);
         counters

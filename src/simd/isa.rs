@@ -94,6 +94,45 @@ impl Isa {
     }
 }
 
+/// Runs `f` compiled with the instruction set that packets of `L` were made
+/// for (by their width: see [`Isa::lanes`]), if this CPU has it.
+///
+/// A generic function compiled on its own (not inlined) runs with the
+/// crate's baseline features only. Large pieces of a packet kernel (the
+/// march loop, shadow rays, normals) go through this, each as a function of
+/// its own: so each is generated once per lane type, with the right vector
+/// instructions, instead of being inlined into one huge row function, which
+/// costs LLVM far more time to compile than the parts do.
+#[inline(always)]
+pub fn vectorized<L: Packet, R>(f: impl FnOnce() -> R) -> R {
+    let bytes = L::LANES * L::LANE_BYTES;
+    #[cfg(target_arch = "x86_64")]
+    {
+        if bytes == 64 * INTERLEAVE && Isa::detect().0 == Kind::Avx512 {
+            // SAFETY: the CPU has every feature the function enables.
+            return unsafe { with_avx512(f) };
+        }
+        if bytes == 32 * INTERLEAVE && Isa::detect().0 != Kind::Portable {
+            // SAFETY: as above; AVX-512 CPUs also have AVX2 and FMA.
+            return unsafe { with_avx2(f) };
+        }
+    }
+    let _ = bytes;
+    f()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
+unsafe fn with_avx512<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn with_avx2<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
 /// A packet kernel: renders one image row with lanes of type `L`.
 pub trait RowKernel: Sync {
     fn row<L: Packet>(&self, y: u32, out: &mut [Pixel]) -> Counters;

@@ -24,10 +24,14 @@ pub struct Lanes<T, const N: usize>(pub [T; N]);
 #[repr(C, align(64))]
 pub struct LaneMask<M, const N: usize>(pub [M; N]);
 
-/// `[f(0), f(1), …]`, as a plain loop: `std::array::from_fn` goes through
-/// a fallible builder that is not always inlined, and a call out of a
-/// `#[target_feature]` kernel runs without its vector instructions (it also
-/// costs compile time at every one of the thousands of call sites).
+/// `[f(0), f(1), …]`, as a plain loop, for the constructors that take a
+/// caller's closure and for the lane choices (select, min, max): with those
+/// closures `std::array::from_fn` (a fallible
+/// builder underneath) was not inlined, and a call out of a
+/// `#[target_feature]` kernel runs without its vector instructions. (The
+/// lane operations keep `from_fn`: a plain loop in each of their thousands
+/// of inlined uses made LLVM's SROA and mem2reg passes several times
+/// slower on the kernels.)
 #[inline(always)]
 fn lanewise<T: Copy + Default, const N: usize>(mut f: impl FnMut(usize) -> T) -> [T; N] {
     let mut out = [T::default(); N];
@@ -37,9 +41,22 @@ fn lanewise<T: Copy + Default, const N: usize>(mut f: impl FnMut(usize) -> T) ->
     out
 }
 
+/// Counts `cost` operations in each of `lanes` lanes in a build with the
+/// `flops` feature (see `flops.rs`): a vector operation does its work in
+/// every lane, masked off or not. Nothing in a normal build.
+#[inline(always)]
+fn flop(lanes: usize, cost: u64) {
+    #[cfg(feature = "flops")]
+    crate::flops::add(lanes as u64 * cost);
+    #[cfg(not(feature = "flops"))]
+    let _ = (lanes, cost);
+}
+
 /// What the packet engines need beyond [`Real`]: per-lane access.
 pub trait Packet: Real {
     const LANES: usize;
+    /// Bytes of one lane (4 for f32, 8 for f64).
+    const LANE_BYTES: usize;
     fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
     fn lane(self, i: usize) -> f64;
     fn mask_lane(m: Self::Mask, i: usize) -> bool;
@@ -69,7 +86,8 @@ macro_rules! lanes_impl {
             type Output = Self;
             #[inline(always)]
             fn bitand(self, o: Self) -> Self {
-                LaneMask(lanewise(|i| self.0[i] & o.0[i]))
+                flop(N, 1);
+                LaneMask(std::array::from_fn(|i| self.0[i] & o.0[i]))
             }
         }
 
@@ -77,7 +95,8 @@ macro_rules! lanes_impl {
             type Output = Self;
             #[inline(always)]
             fn bitor(self, o: Self) -> Self {
-                LaneMask(lanewise(|i| self.0[i] | o.0[i]))
+                flop(N, 1);
+                LaneMask(std::array::from_fn(|i| self.0[i] | o.0[i]))
             }
         }
 
@@ -85,7 +104,8 @@ macro_rules! lanes_impl {
             type Output = Self;
             #[inline(always)]
             fn not(self) -> Self {
-                LaneMask(lanewise(|i| !self.0[i]))
+                flop(N, 1);
+                LaneMask(std::array::from_fn(|i| !self.0[i]))
             }
         }
 
@@ -97,7 +117,8 @@ macro_rules! lanes_impl {
             type Output = Self;
             #[inline(always)]
             fn div(self, o: Self) -> Self {
-                Lanes(lanewise(|i| self.0[i] / o.0[i]))
+                flop(N, 1);
+                Lanes(std::array::from_fn(|i| self.0[i] / o.0[i]))
             }
         }
 
@@ -105,7 +126,8 @@ macro_rules! lanes_impl {
             type Output = Self;
             #[inline(always)]
             fn neg(self) -> Self {
-                Lanes(lanewise(|i| -self.0[i]))
+                flop(N, 1);
+                Lanes(std::array::from_fn(|i| -self.0[i]))
             }
         }
 
@@ -117,71 +139,88 @@ macro_rules! lanes_impl {
             }
             #[inline(always)]
             fn sqrt(self) -> Self {
+                flop(N, crate::flops::TRANSCENDENTAL);
                 self.map(<$t>::sqrt)
             }
             #[inline(always)]
             fn abs(self) -> Self {
+                flop(N, 1);
                 self.map(<$t>::abs)
             }
             #[inline(always)]
             fn min(self, o: Self) -> Self {
+                flop(N, 1);
                 Lanes(lanewise(|i| if self.0[i] < o.0[i] { self.0[i] } else { o.0[i] }))
             }
             #[inline(always)]
             fn max(self, o: Self) -> Self {
+                flop(N, 1);
                 Lanes(lanewise(|i| if self.0[i] > o.0[i] { self.0[i] } else { o.0[i] }))
             }
             #[inline(always)]
             fn sin(self) -> Self {
+                flop(N, crate::flops::TRANSCENDENTAL);
                 self.map(<$t>::sin)
             }
             #[inline(always)]
             fn cos(self) -> Self {
+                flop(N, crate::flops::TRANSCENDENTAL);
                 self.map(<$t>::cos)
             }
             #[inline(always)]
             fn acos(self) -> Self {
+                flop(N, crate::flops::TRANSCENDENTAL);
                 self.map(<$t>::acos)
             }
             #[inline(always)]
             fn atan2(self, x: Self) -> Self {
-                Lanes(lanewise(|i| self.0[i].atan2(x.0[i])))
+                flop(N, crate::flops::TRANSCENDENTAL);
+                Lanes(std::array::from_fn(|i| self.0[i].atan2(x.0[i])))
             }
             #[inline(always)]
             fn powf(self, e: Self) -> Self {
-                Lanes(lanewise(|i| self.0[i].powf(e.0[i])))
+                flop(N, crate::flops::TRANSCENDENTAL);
+                Lanes(std::array::from_fn(|i| self.0[i].powf(e.0[i])))
             }
             #[inline(always)]
             fn ln(self) -> Self {
+                flop(N, crate::flops::TRANSCENDENTAL);
                 self.map(<$t>::ln)
             }
             #[inline(always)]
             fn tan(self) -> Self {
+                flop(N, crate::flops::TRANSCENDENTAL);
                 self.map(<$t>::tan)
             }
             #[inline(always)]
             fn lt(self, o: Self) -> Self::Mask {
-                LaneMask(lanewise(|i| -((self.0[i] < o.0[i]) as $m)))
+                flop(N, 1);
+                LaneMask(std::array::from_fn(|i| -((self.0[i] < o.0[i]) as $m)))
             }
             #[inline(always)]
             fn le(self, o: Self) -> Self::Mask {
-                LaneMask(lanewise(|i| -((self.0[i] <= o.0[i]) as $m)))
+                flop(N, 1);
+                LaneMask(std::array::from_fn(|i| -((self.0[i] <= o.0[i]) as $m)))
             }
             #[inline(always)]
             fn gt(self, o: Self) -> Self::Mask {
-                LaneMask(lanewise(|i| -((self.0[i] > o.0[i]) as $m)))
+                flop(N, 1);
+                LaneMask(std::array::from_fn(|i| -((self.0[i] > o.0[i]) as $m)))
             }
             #[inline(always)]
             fn ge(self, o: Self) -> Self::Mask {
-                LaneMask(lanewise(|i| -((self.0[i] >= o.0[i]) as $m)))
+                flop(N, 1);
+                LaneMask(std::array::from_fn(|i| -((self.0[i] >= o.0[i]) as $m)))
             }
             #[inline(always)]
             fn select(m: Self::Mask, a: Self, b: Self) -> Self {
+                flop(N, 1);
                 Lanes(lanewise(|i| if m.0[i] != 0 { a.0[i] } else { b.0[i] }))
             }
         }
 
         impl<const N: usize> Packet for Lanes<$t, N> {
+            const LANE_BYTES: usize = std::mem::size_of::<$t>();
             const LANES: usize = N;
             #[inline(always)]
             fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
@@ -204,7 +243,7 @@ macro_rules! lanes_impl {
         impl<const N: usize> Lanes<$t, N> {
             #[inline(always)]
             fn map(self, f: impl Fn($t) -> $t) -> Self {
-                Lanes(lanewise(|i| f(self.0[i])))
+                Lanes(std::array::from_fn(|i| f(self.0[i])))
             }
         }
     };
@@ -213,7 +252,8 @@ macro_rules! lanes_impl {
             type Output = Self;
             #[inline(always)]
             fn $f(self, o: Self) -> Self {
-                Lanes(lanewise(|i| self.0[i] $op o.0[i]))
+                flop(N, 1);
+                Lanes(std::array::from_fn(|i| self.0[i] $op o.0[i]))
             }
         }
         impl<const N: usize> $tra for Lanes<$t, N> {
