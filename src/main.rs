@@ -82,8 +82,8 @@ struct RenderArgs {
     /// Samples per pixel per axis: N gives N×N stratified samples.
     #[arg(long, value_name = "N")]
     spp: Option<u32>,
-    /// Engine to render with (see the list below).
-    #[arg(long, default_value = "baseline")]
+    /// Engine to render with (see the list below; default: the fastest, simd).
+    #[arg(long, default_value = "simd")]
     engine: String,
     /// Worker threads (default: one per core).
     #[arg(long)]
