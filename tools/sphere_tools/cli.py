@@ -182,7 +182,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("sdfcheck", help="our SDFs against signed distances to manifold3d meshes")
     s.description = (
         "For each kind, at several sizes and rotations, sample points near the surface, inside, outside and far "
-        "away; compare `sphere sdf` with trimesh's signed distance to the kind's manifold3d mesh. Reports sign "
+        "away; compare `sphere sdf` with the signed distance to the kind's manifold3d mesh (libigl, or trimesh with "
+        "--backend trimesh). Reports sign "
         "agreement, max and 99th-percentile error relative to the mesh's tessellation bound, and the sphere-tracing "
         "bound |sdf| <= distance + tolerance (and >= for exact SDFs, outside). Exits 1 if a kind fails."
     )
