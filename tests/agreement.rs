@@ -88,7 +88,12 @@ fn engines_agree_with_the_baseline() {
 /// Culling changes which objects a march evaluates, so steps are longer
 /// (never past a surface) and a march stops at a slightly different point
 /// within epsilon of the same surface: the image must stay that of the full
-/// evaluation, with no pixel on another object.
+/// evaluation, with no pixel on another object. In f32, where a march stops
+/// depends on the rounding of every step before, so a changed step sequence
+/// moves pixels as much as f32 itself does: f32 images are held to the f32
+/// tolerance of the engines test (at 320x180 the showcase's f32 image moved
+/// on 0.05% of channel values with culling, 0.12% against the f64
+/// baseline).
 #[test]
 fn culling_keeps_the_image() {
     let mut failures = Vec::new();
@@ -98,7 +103,11 @@ fn culling_keeps_the_image() {
             let culled = render_culled(&scene, "simd", precision, true);
             let (w1, w8, edges) = compare(&full, &culled);
             println!("{name:>13} simd {}: culled vs full within 1/255 {w1:.4}, within 8/255 {w8:.4}", precision.name());
-            if w1 < F64_WITHIN_1 || edges > 0.0 {
+            let close = match precision {
+                Precision::F64 => w1 >= F64_WITHIN_1,
+                Precision::F32 => w1 >= F32_WITHIN_1 && w8 >= F32_WITHIN_8,
+            };
+            if !close || edges > 0.0 {
                 failures.push(format!("{name} {}: {w1:.4}, other object {edges:.4}", precision.name()));
             }
         }

@@ -149,20 +149,33 @@ pub(crate) fn render_by_rows<F>(job: &Job, row: F) -> (Image, Counters)
 where
     F: Fn(u32, &mut [Pixel]) -> Counters + Sync,
 {
+    render_by_bands(job, 1, row)
+}
+
+/// Renders bands of `band` rows (the last one may be lower), one band per
+/// task: for packet engines whose packets are tiles several rows high.
+/// `fill(y0, pixels)` fills the rows from `y0` on (`pixels.len() / width`
+/// of them) and returns the work it did.
+pub(crate) fn render_by_bands<F>(job: &Job, band: u32, fill: F) -> (Image, Counters)
+where
+    F: Fn(u32, &mut [Pixel]) -> Counters + Sync,
+{
     let (w, h) = (job.settings.width, job.settings.height);
+    let band = band.max(1);
     let mut image = Image::new(w, h);
     let done = AtomicU32::new(0);
     let counters = image
         .pixels
-        .par_chunks_mut(w as usize)
+        .par_chunks_mut((w * band) as usize)
         .with_max_len(1)
         .enumerate()
-        .map(|(y, pixels)| {
-            let mut c = row(y as u32, pixels);
-            // This row's operations, counted on this thread (0 unless built
-            // with the `flops` feature).
+        .map(|(i, pixels)| {
+            let mut c = fill(i as u32 * band, pixels);
+            // This band's operations, counted on this thread (0 unless
+            // built with the `flops` feature).
             c.flops += crate::flops::take();
-            (job.progress)(done.fetch_add(1, Ordering::Relaxed) + 1);
+            let rows = (pixels.len() / w as usize) as u32;
+            (job.progress)(done.fetch_add(rows, Ordering::Relaxed) + rows);
             c
         })
         .reduce(Counters::default, |mut a, b| {

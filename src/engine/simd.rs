@@ -13,14 +13,14 @@
 //! with `baseline` to rounding (and exactly where no tie or summation order
 //! differs).
 
-use super::{Engine, Job, Precision, render_by_rows};
+use super::{Engine, Job, Precision, render_by_bands};
 use crate::camera::Camera;
 use crate::film::{Image, Pixel};
 use crate::instance::Instance;
 use crate::integrator::OFFSET_EPSILONS;
 use crate::real::Mask;
 use crate::scene::{Material, Scene};
-use crate::sdf::{BoxFrame, Cone, Cuboid, Mandelbulb, Octahedron, Plane, Sdf, Shape, Sphere, Torus};
+use crate::sdf::{Mandelbulb, Shape};
 use crate::settings::{Settings, Shadows};
 use crate::shading;
 use crate::simd::{Isa, Packet, isa};
@@ -44,66 +44,17 @@ impl Engine for Simd {
     }
 }
 
-/// Renders with the lanes of `isa`, one row per task.
+/// Renders with the lanes of `isa`, one band of packet tiles per task.
 pub(crate) fn render_with(job: &Job, isa: Isa) -> (Image, Counters) {
     let tracer = PacketTracer::new(job.scene, job.settings, job.culling);
-    render_by_rows(job, |y, row| match job.precision {
-        Precision::F32 => isa::row_f32(isa, &tracer, y, row),
-        Precision::F64 => isa::row_f64(isa, &tracer, y, row),
+    let (f32s, f64s) = isa.lanes();
+    let lanes = if job.precision == Precision::F32 { f32s } else { f64s };
+    let (_, band) = isa::tile_shape(lanes);
+    let width = job.settings.width as usize;
+    render_by_bands(job, band as u32, |y0, out| match job.precision {
+        Precision::F32 => isa::band_f32(isa, &tracer, y0, width, out),
+        Precision::F64 => isa::band_f64(isa, &tracer, y0, width, out),
     })
-}
-
-/// The objects of one kind, with their indices in the scene and the bounds
-/// culling tests them by.
-struct Group<S> {
-    items: Vec<(Instance<S>, f64)>,
-    bounds: Vec<Bound>,
-}
-
-impl<S: Sdf + Clone> Group<S> {
-    fn new(scene: &Scene, settings: &Settings, pick: impl Fn(&Shape) -> Option<&S>) -> Self {
-        let conv = settings.rotation_convention;
-        let mut items = Vec::new();
-        let mut bounds = Vec::new();
-        for (i, o) in scene.objects.iter().enumerate() {
-            if let Some(s) = pick(&o.shape) {
-                let inst = Instance::skipping_identity(s.clone(), o, conv);
-                bounds.push(Bound::of(&o.shape, &inst));
-                items.push((inst, i as f64));
-            }
-        }
-        Group { items, bounds }
-    }
-
-    /// Folds the listed objects of this group into the running nearest
-    /// distance and object id.
-    #[inline(always)]
-    fn fold<L: Packet>(&self, list: &[u32], p: Vec3<L>, best: &mut L, id: &mut L) {
-        for &j in list {
-            let (inst, i) = &self.items[j as usize];
-            let d = inst.distance(p);
-            let nearer = d.lt(*best);
-            *best = L::select(nearer, d, *best);
-            *id = L::select(nearer, L::of(*i), *id);
-        }
-    }
-
-    /// Lists the objects of this group that some active ray of the packet
-    /// can reach within `t_max` (all of them without culling).
-    #[inline(always)]
-    fn select<L: Packet>(&self, rays: &Rays<L>, cull: Option<f64>, list: &mut Vec<u32>) {
-        list.clear();
-        match cull {
-            None => list.extend(0..self.items.len() as u32),
-            Some(margin) => {
-                for (j, b) in self.bounds.iter().enumerate() {
-                    if b.reached(rays, margin) {
-                        list.push(j as u32);
-                    }
-                }
-            }
-        }
-    }
 }
 
 /// A conservative bound of one object: no point where its SDF is below the
@@ -118,8 +69,8 @@ enum Bound {
 }
 
 impl Bound {
-    fn of<S>(shape: &Shape, inst: &Instance<S>) -> Bound {
-        match (shape, shape.bounding_radius()) {
+    fn of(inst: &Instance<Shape>) -> Bound {
+        match (&inst.shape, inst.shape.bounding_radius()) {
             (Shape::Plane(plane), _) => {
                 // sdf(p) = n · M(p − c) − h = (Mᵀn) · p − ((Mᵀn) · c + h)
                 let normal = inst.to_local.map_or(plane.normal, |m| m.transpose() * plane.normal);
@@ -135,36 +86,59 @@ impl Bound {
         }
     }
 
-    /// Whether some active ray of the packet comes within `margin` of this
-    /// bound before its `t_max`.
+    /// Where the active rays of the packet can come within `margin` of
+    /// this bound: from `enter` (the earliest t of any ray) to `leave` (the
+    /// latest), or `None` if none does before its `t_max`. A ray at a t
+    /// outside that stretch is outside the bound, and its next step cannot
+    /// cross into it if it ends before `enter`.
     #[inline(always)]
-    fn reached<L: Packet>(&self, rays: &Rays<L>, margin: f64) -> bool {
+    fn span<L: Packet>(&self, rays: &Rays<L>, margin: f64) -> Option<Span> {
         let Rays { o, d, t_max, active } = *rays;
-        let zero = L::of(0.0);
-        match *self {
+        let (zero, inf) = (L::of(0.0), L::of(f64::INFINITY));
+        let (enter, leave, reached) = match *self {
             Bound::Ball { center, radius } => {
-                let r = L::of(radius + margin);
+                let r2 = L::of((radius + margin) * (radius + margin));
                 let oc = Vec3::<L>::of(center) - o;
                 // Distance along the ray to the closest approach, and the
                 // squared distance there (a cross product: no cancellation).
                 let b = oc.dot(d);
-                let perp = oc.cross(d).length_squared();
-                let closest = L::select(b.lt(zero), oc.length_squared(), perp);
-                // Entry into the ball after t_max: (b − t_max)² > r² − perp.
-                let late = (b - t_max).gt(zero) & (b - t_max).sq().gt(r * r - perp);
-                (active & closest.le(r * r) & !late).any()
+                let disc = r2 - oc.cross(d).length_squared();
+                let half = L::select(disc.gt(zero), disc, zero).sqrt();
+                let (enter, leave) = ((b - half).max(zero), b + half);
+                (enter, leave, active & disc.ge(zero) & leave.ge(zero) & enter.le(t_max))
             }
             Bound::HalfSpace { normal, offset } => {
                 let n = Vec3::<L>::of(normal);
-                let height = o.dot(n) - L::of(offset);
+                let above = o.dot(n) - L::of(offset + margin);
                 let approach = -d.dot(n);
-                let near = height.lt(L::of(margin));
-                // Reaching the plane within t_max: height ≤ approach · t_max.
-                let toward = approach.gt(zero) & (height - L::of(margin)).le(approach * t_max);
-                (active & (near | toward)).any()
+                let inside = above.lt(zero);
+                // Rays inside the slab leave it when they rise past its top;
+                // rays above enter it at above / approach.
+                let rising = approach.lt(zero);
+                let leave = L::select(inside & rising, above / approach, inf);
+                let toward = approach.gt(zero);
+                let enter =
+                    L::select(inside, zero, L::select(toward, above / L::select(toward, approach, L::of(1.0)), inf));
+                (enter, leave, active & (inside | (toward & enter.le(t_max))))
             }
-        }
+        };
+        reached.any().then(|| Span {
+            enter: L::select(reached, enter, inf).min_lane(),
+            leave: L::select(reached, leave, -inf).max_lane(),
+        })
     }
+}
+
+/// The stretch of t over which some ray of a packet is within an object's
+/// bound.
+#[derive(Clone, Copy, Debug)]
+struct Span {
+    enter: f64,
+    leave: f64,
+}
+
+impl Span {
+    const ALWAYS: Span = Span { enter: 0.0, leave: f64::INFINITY };
 }
 
 /// A packet of rays to cull against: origins, unit directions, how far each
@@ -177,20 +151,20 @@ struct Rays<L: Packet> {
     active: L::Mask,
 }
 
-/// Per kind, the objects a packet of rays evaluates: scratch space reused
-/// from march to march (one per thread), so the render loop allocates
-/// nothing once it runs.
+/// An object a packet evaluates, and where along its rays it can matter.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    span: Span,
+    object: u32,
+}
+
+/// The objects a packet of rays evaluates, by `span.enter`: scratch space
+/// reused from march to march (one per thread), so that the render loop
+/// allocates nothing once it runs.
 #[derive(Default)]
 struct Candidates {
-    lists: [Vec<u32>; 8],
+    list: Vec<Candidate>,
 }
-
-impl Candidates {
-    fn count(&self) -> u64 {
-        self.lists.iter().map(|l| l.len() as u64).sum()
-    }
-}
-
 thread_local! {
     static CANDIDATES: std::cell::RefCell<Candidates> = std::cell::RefCell::default();
 }
@@ -205,46 +179,33 @@ struct March<L: Packet> {
 
 pub(crate) struct PacketTracer<'a> {
     settings: &'a Settings,
-    spheres: Group<Sphere>,
-    planes: Group<Plane>,
-    boxes: Group<Cuboid>,
-    tori: Group<Torus>,
-    cones: Group<Cone>,
-    octahedra: Group<Octahedron>,
-    frames: Group<BoxFrame>,
-    bulbs: Group<Mandelbulb>,
-    /// All objects by index, for normals.
+    /// All objects by index, with the rotation skipped where it is the
+    /// identity, and their bounds.
     objects: Vec<Instance<Shape>>,
+    bounds: Vec<Bound>,
     materials: Vec<Material>,
     lights: Vec<(DVec3, DVec3)>,
     camera: Camera,
     /// With culling, the slack added to every bound (see [`cull_margin`]);
     /// `None` evaluates every object at every step.
     cull: Option<f64>,
-}
-
-macro_rules! group {
-    ($scene:expr, $settings:expr, $variant:ident) => {
-        Group::new($scene, $settings, |s| if let Shape::$variant(x) = s { Some(x) } else { None })
-    };
+    /// Whether steps skip the objects they cannot reach (see
+    /// [`PacketTracer::nearest`]): with culling, unless shadows are soft.
+    bounded: bool,
 }
 
 impl<'a> PacketTracer<'a> {
     pub(crate) fn new(scene: &Scene, settings: &'a Settings, culling: bool) -> Self {
         let conv = settings.rotation_convention;
         let camera = Camera::new(&scene.camera, conv, settings.width, settings.height);
+        let objects: Vec<_> =
+            scene.objects.iter().map(|o| Instance::skipping_identity(o.shape.clone(), o, conv)).collect();
         PacketTracer {
             cull: culling.then(|| cull_margin(scene, settings, camera.origin)),
+            bounded: culling && !matches!(settings.shadows, Shadows::Soft { .. }),
             settings,
-            spheres: group!(scene, settings, Sphere),
-            planes: group!(scene, settings, Plane),
-            boxes: group!(scene, settings, Box),
-            tori: group!(scene, settings, Torus),
-            cones: group!(scene, settings, Cone),
-            octahedra: group!(scene, settings, Octahedron),
-            frames: group!(scene, settings, BoxFrame),
-            bulbs: group!(scene, settings, Mandelbulb),
-            objects: scene.objects.iter().map(|o| Instance::skipping_identity(o.shape.clone(), o, conv)).collect(),
+            bounds: objects.iter().map(Bound::of).collect(),
+            objects,
             materials: scene.objects.iter().map(|o| o.material.clone()).collect(),
             lights: scene.lights.iter().map(|l| (l.position, l.emission)).collect(),
             camera,
@@ -257,45 +218,76 @@ impl<'a> PacketTracer<'a> {
     fn select<L: Packet>(&self, rays: &Rays<L>, reach: f64, c: &mut Candidates) {
         let cull = self.cull.map(|margin| margin + reach);
         self.fill(rays, cull, c);
-        if cull.is_some() && !c.lists[7].is_empty() {
+        let bulb = |c: &Candidate| matches!(self.objects[c.object as usize].shape, Shape::Mandelbulb(_));
+        if cull.is_some() && c.list.iter().any(bulb) {
             // The Mandelbulb's estimator is not a distance: where a ray hits
             // it depends on every step before, and its normals (differences
             // of the estimator at the hit) on where exactly that is. A packet
-            // that can reach one is not culled, so that it steps exactly as
-            // without culling and renders the same image.
+            // that can reach one is not culled (nor are steps shortened),
+            // so that it steps exactly as without culling and renders the
+            // same image.
             self.fill(rays, None, c);
         }
     }
 
     #[inline(always)]
     fn fill<L: Packet>(&self, rays: &Rays<L>, cull: Option<f64>, c: &mut Candidates) {
-        let [a, b, cc, d, e, f, g, h] = &mut c.lists;
-        self.planes.select(rays, cull, a);
-        self.spheres.select(rays, cull, b);
-        self.boxes.select(rays, cull, cc);
-        self.tori.select(rays, cull, d);
-        self.cones.select(rays, cull, e);
-        self.octahedra.select(rays, cull, f);
-        self.frames.select(rays, cull, g);
-        self.bulbs.select(rays, cull, h);
+        c.list.clear();
+        match cull {
+            None => {
+                c.list.extend((0..self.objects.len() as u32).map(|object| Candidate { span: Span::ALWAYS, object }))
+            }
+            Some(margin) => {
+                for (object, bound) in self.bounds.iter().enumerate() {
+                    if let Some(span) = bound.span(rays, margin) {
+                        c.list.push(Candidate { span, object: object as u32 });
+                    }
+                }
+                // Nearest entry first: a step evaluates the list up to the
+                // first object it cannot reach.
+                c.list.sort_unstable_by(|a, b| a.span.enter.total_cmp(&b.span.enter));
+            }
+        }
     }
 
-    /// Distance to the selected objects and the nearest one's id (−1 for
-    /// none), per lane.
+    /// Distance to the candidates and the nearest one's id (−1 for none),
+    /// per lane, for rays at `t` (the active ones) that are at `p`, and how
+    /// many objects that took.
+    ///
+    /// With bounded steps, objects whose span the rays have left, or that
+    /// no step as long as the distance so far reaches, are left out: they
+    /// cannot be hit within this step, so the step is safe, though it can be
+    /// longer than the distance to them (the march needs fewer steps). Not
+    /// with soft shadows: they sample the distance at every step of a shadow
+    /// ray, from where the camera ray stopped, and both move with the steps
+    /// (measured: 0.14% of the soft_shadows scene's pixels then moved by more
+    /// than 1/255, in its penumbrae).
     #[inline(always)]
-    fn nearest<L: Packet>(&self, p: Vec3<L>, c: &Candidates) -> (L, L) {
+    fn nearest<L: Packet>(&self, p: Vec3<L>, t: L, active: L::Mask, c: &Candidates) -> (L, L, u32) {
+        let bounded = self.bounded;
         let mut best = L::of(f64::INFINITY);
         let mut id = L::of(-1.0);
-        let [a, b, cc, d, e, f, g, h] = &c.lists;
-        self.planes.fold(a, p, &mut best, &mut id);
-        self.spheres.fold(b, p, &mut best, &mut id);
-        self.boxes.fold(cc, p, &mut best, &mut id);
-        self.tori.fold(d, p, &mut best, &mut id);
-        self.cones.fold(e, p, &mut best, &mut id);
-        self.octahedra.fold(f, p, &mut best, &mut id);
-        self.frames.fold(g, p, &mut best, &mut id);
-        self.bulbs.fold(h, p, &mut best, &mut id);
-        (best, id)
+        let mut evaluated = 0;
+        let (inf, ninf) = (L::of(f64::INFINITY), L::of(f64::NEG_INFINITY));
+        let behind = if bounded { L::select(active, t, inf).min_lane() } else { f64::NEG_INFINITY };
+        let mut reach = f64::INFINITY;
+        for cand in &c.list {
+            if cand.span.enter > reach {
+                break;
+            }
+            if cand.span.leave < behind {
+                continue;
+            }
+            let d = self.objects[cand.object as usize].distance(p);
+            let nearer = d.lt(best);
+            best = L::select(nearer, d, best);
+            id = L::select(nearer, L::of(cand.object as f64), id);
+            evaluated += 1;
+            if bounded {
+                reach = L::select(active, t + best, ninf).max_lane();
+            }
+        }
+        (best, id, evaluated)
     }
 
     /// Sphere tracing for the active lanes; `px.steps` counts each lane's
@@ -316,7 +308,7 @@ impl<'a> PacketTracer<'a> {
         let (zero, one) = (L::of(0.0), L::of(1.0));
         let c = &mut *px.candidates;
         self.select(&Rays { o, d, t_max: max_t, active }, 0.0, c);
-        let (per_step, steps_before) = (c.count(), px.steps);
+        let mut evals = zero;
         let mut t = zero;
         let mut id = L::of(-1.0);
         let mut hit = L::mask_from_fn(|_| false);
@@ -324,8 +316,9 @@ impl<'a> PacketTracer<'a> {
             if !active.any() {
                 break;
             }
-            let (dist, nearest) = self.nearest(o + d * t, c);
+            let (dist, nearest, n) = self.nearest(o + d * t, t, active, c);
             px.steps += L::select(active, one, zero);
+            evals += L::select(active, L::of(n as f64), zero);
             let arrived = active & dist.lt(eps);
             hit = hit | arrived;
             id = L::select(arrived, nearest, id);
@@ -333,7 +326,7 @@ impl<'a> PacketTracer<'a> {
             t = L::select(active, t + dist, t);
             active = active & !t.gt(max_t);
         }
-        px.counters.sdf_evals += per_step * (px.steps - steps_before).sum() as u64;
+        px.counters.sdf_evals += evals.sum() as u64;
         March { t, id, hit, at_limit: active }
     }
 
@@ -410,7 +403,7 @@ impl<'a> PacketTracer<'a> {
         };
         let c = &mut *px.candidates;
         self.select(&Rays { o: q, d: l, t_max: dist, active }, reach, c);
-        let (per_step, steps_before) = (c.count(), px.steps);
+        let mut evals = zero;
         let mut t = zero;
         let mut vis = one;
         for _ in 0..self.settings.max_steps {
@@ -418,8 +411,9 @@ impl<'a> PacketTracer<'a> {
             if !active.any() {
                 break;
             }
-            let (d, _) = self.nearest(q + l * t, c);
+            let (d, _, n) = self.nearest(q + l * t, t, active, c);
             px.steps += L::select(active, one, zero);
+            evals += L::select(active, L::of(n as f64), zero);
             let blocked = active & d.lt(eps);
             vis = L::select(blocked, zero, vis);
             active = active & !blocked;
@@ -429,7 +423,7 @@ impl<'a> PacketTracer<'a> {
             }
             t = L::select(active, t + d, t);
         }
-        px.counters.sdf_evals += per_step * (px.steps - steps_before).sum() as u64;
+        px.counters.sdf_evals += evals.sum() as u64;
         px.counters.rays_at_step_limit += count::<L>(active);
         vis
     }
@@ -568,20 +562,25 @@ fn count<L: Packet>(m: L::Mask) -> u64 {
     (0..L::LANES).filter(|&i| L::mask_lane(m, i)).count() as u64
 }
 
-impl isa::RowKernel for PacketTracer<'_> {
+impl isa::BandKernel for PacketTracer<'_> {
     #[inline(always)]
-    fn row<L: Packet>(&self, y: u32, out: &mut [Pixel]) -> Counters {
+    fn band<L: Packet>(&self, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
         let s = self.settings;
         let n = s.spp;
-        let width = out.len();
+        let rows = out.len() / width;
+        let (tile_w, _) = isa::tile_shape(L::LANES);
+        // Lane i of a packet is the pixel (x0 + dx(i), y0 + dy(i)).
+        let dx = |i: usize| i % tile_w;
+        let dy = |i: usize| i / tile_w;
+        let ys = L::from_fn(|i| (y0 as usize + dy(i)) as f64);
         let mut counters = Counters::default();
         // Taken out of the thread-local rather than used inside `with`: a
         // closure there would be compiled without this kernel's target
         // features.
         let mut candidates = CANDIDATES.take();
-        for x0 in (0..width).step_by(L::LANES) {
-            let live = L::mask_from_fn(|i| x0 + i < width);
-            let xs = L::from_fn(|i| (x0 + i) as f64);
+        for x0 in (0..width).step_by(tile_w) {
+            let live = L::mask_from_fn(|i| x0 + dx(i) < width && dy(i) < rows);
+            let xs = L::from_fn(|i| (x0 + dx(i)) as f64);
             let mut px = PacketCounts { steps: L::of(0.0), counters: Counters::default(), candidates: &mut candidates };
             let mut sum = Vec3::<L>::zero();
             let mut at_limit = L::mask_from_fn(|_| false);
@@ -590,8 +589,8 @@ impl isa::RowKernel for PacketTracer<'_> {
                 for a in 0..n {
                     // The film position in f64, rounded once, as the scalar
                     // engines compute it.
-                    let u = L::from_fn(|i| (x0 + i) as f64 + (a as f64 + 0.5) / n as f64);
-                    let v = L::of(y as f64 + (b as f64 + 0.5) / n as f64);
+                    let u = L::from_fn(|i| (x0 + dx(i)) as f64 + (a as f64 + 0.5) / n as f64);
+                    let v = L::from_fn(|i| (y0 as usize + dy(i)) as f64 + (b as f64 + 0.5) / n as f64);
                     let d = self.camera.direction(u, v);
                     px.counters.primary_rays += count::<L>(live);
                     let (radiance, m, normal) = self.radiance(d, live, &mut px);
@@ -604,7 +603,7 @@ impl isa::RowKernel for PacketTracer<'_> {
             }
             if aov.is_none() {
                 // Even spp: one more ray through the pixel centres, unshaded.
-                let d = self.camera.direction(xs + L::of(0.5), L::of(y as f64 + 0.5));
+                let d = self.camera.direction(xs + L::of(0.5), ys + L::of(0.5));
                 px.counters.primary_rays += count::<L>(live);
                 let m = self.march(Vec3::of(self.camera.origin), d, live, &mut px);
                 px.counters.rays_at_step_limit += count::<L>(m.at_limit);
@@ -616,9 +615,9 @@ impl isa::RowKernel for PacketTracer<'_> {
             }
             let (m, normal) = aov.expect("set above");
             let mean = sum * L::of(1.0 / (n * n) as f64);
-            for i in 0..L::LANES.min(width - x0) {
+            for i in (0..L::LANES).filter(|&i| L::mask_lane(live, i)) {
                 let hit = L::mask_lane(m.hit, i);
-                out[x0 + i] = Pixel {
+                out[dy(i) * width + x0 + dx(i)] = Pixel {
                     rgb: [mean.x.lane(i) as f32, mean.y.lane(i) as f32, mean.z.lane(i) as f32],
                     depth: if hit { m.t.lane(i) as f32 } else { f32::INFINITY },
                     normal: if hit {

@@ -24,9 +24,26 @@ enum Kind {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Isa(Kind);
 
-/// Packets hold this many native vectors, so that independent rays hide
-/// the latency of the step-to-step dependency of the march.
-pub const INTERLEAVE: usize = 2;
+/// Packets of f64 hold this many native vectors, so that independent rays
+/// hide the latency of the step-to-step dependency of the march.
+pub const F64_INTERLEAVE: usize = 2;
+
+/// Packets of f32 hold this many native vectors. One: a native f32 vector
+/// already holds as many rays as two f64 ones, and LLVM does not vectorise
+/// the arrays of 32 f32 lanes that two would need (it built them element
+/// by element, measured slower than f64).
+pub const F32_INTERLEAVE: usize = 1;
+
+/// Lanes of a packet of `lane_bytes`-byte numbers (4: f32, 8: f64) on `kind`.
+const fn packet_lanes(kind: Kind, lane_bytes: usize) -> usize {
+    let vector_bytes = match kind {
+        Kind::Avx512 => 64,
+        Kind::Avx2 => 32,
+        Kind::Portable => 16,
+    };
+    let interleave = if lane_bytes == 4 { F32_INTERLEAVE } else { F64_INTERLEAVE };
+    vector_bytes / lane_bytes * interleave
+}
 
 impl Isa {
     /// The instruction set to use: `SPHERE_ISA` (avx512, avx2 or portable)
@@ -85,17 +102,12 @@ impl Isa {
 
     /// Lanes per packet for f32 and f64.
     pub fn lanes(self) -> (usize, usize) {
-        let (f32s, f64s) = match self.0 {
-            Kind::Avx512 => (16, 8),
-            Kind::Avx2 => (8, 4),
-            Kind::Portable => (4, 2),
-        };
-        (f32s * INTERLEAVE, f64s * INTERLEAVE)
+        (packet_lanes(self.0, 4), packet_lanes(self.0, 8))
     }
 }
 
 /// Runs `f` compiled with the instruction set that packets of `L` were made
-/// for (by their width: see [`Isa::lanes`]), if this CPU has it.
+/// for (by their lane count: see [`Isa::lanes`]), if this CPU has it.
 ///
 /// A generic function compiled on its own (not inlined) runs with the
 /// crate's baseline features only. Large pieces of a packet kernel (the
@@ -105,19 +117,17 @@ impl Isa {
 /// costs LLVM far more time to compile than the parts do.
 #[inline(always)]
 pub fn vectorized<L: Packet, R>(f: impl FnOnce() -> R) -> R {
-    let bytes = L::LANES * L::LANE_BYTES;
     #[cfg(target_arch = "x86_64")]
     {
-        if bytes == 64 * INTERLEAVE && Isa::detect().0 == Kind::Avx512 {
+        if L::LANES == packet_lanes(Kind::Avx512, L::LANE_BYTES) && Isa::detect().0 == Kind::Avx512 {
             // SAFETY: the CPU has every feature the function enables.
             return unsafe { with_avx512(f) };
         }
-        if bytes == 32 * INTERLEAVE && Isa::detect().0 != Kind::Portable {
+        if L::LANES == packet_lanes(Kind::Avx2, L::LANE_BYTES) && Isa::detect().0 != Kind::Portable {
             // SAFETY: as above; AVX-512 CPUs also have AVX2 and FMA.
             return unsafe { with_avx2(f) };
         }
     }
-    let _ = bytes;
     f()
 }
 
@@ -133,55 +143,73 @@ unsafe fn with_avx2<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
-/// A packet kernel: renders one image row with lanes of type `L`.
-pub trait RowKernel: Sync {
-    fn row<L: Packet>(&self, y: u32, out: &mut [Pixel]) -> Counters;
+/// The tile of pixels one packet of `lanes` rays covers, as (width,
+/// height): as square as the lane count allows (4×4 for 16 lanes, 8×4 for
+/// 32), so that a packet's rays stay close together and agree on which
+/// objects they reach and when they stop.
+pub const fn tile_shape(lanes: usize) -> (usize, usize) {
+    let height = if lanes >= 16 {
+        4
+    } else if lanes >= 4 {
+        2
+    } else {
+        1
+    };
+    (lanes / height, height)
 }
 
-/// Runs `kernel` on row `y` in single precision with the lanes of `isa`.
-pub fn row_f32<K: RowKernel>(isa: Isa, kernel: &K, y: u32, out: &mut [Pixel]) -> Counters {
+/// A packet kernel: renders a band of image rows, `width` pixels wide,
+/// with lanes of type `L`, in tiles of [`tile_shape`]`(L::LANES)`.
+pub trait BandKernel: Sync {
+    fn band<L: Packet>(&self, y0: u32, width: usize, out: &mut [Pixel]) -> Counters;
+}
+
+/// Runs `kernel` on the band from row `y0` in single precision with the
+/// lanes of `isa`.
+pub fn band_f32<K: BandKernel>(isa: Isa, kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
     match isa.0 {
         // SAFETY: an Isa of this kind exists only if the CPU has the features.
         #[cfg(target_arch = "x86_64")]
-        Kind::Avx512 => unsafe { avx512_f32(kernel, y, out) },
+        Kind::Avx512 => unsafe { avx512_f32(kernel, y0, width, out) },
         #[cfg(target_arch = "x86_64")]
-        Kind::Avx2 => unsafe { avx2_f32(kernel, y, out) },
-        _ => kernel.row::<Lanes<f32, { 4 * INTERLEAVE }>>(y, out),
+        Kind::Avx2 => unsafe { avx2_f32(kernel, y0, width, out) },
+        _ => kernel.band::<Lanes<f32, { packet_lanes(Kind::Portable, 4) }>>(y0, width, out),
     }
 }
 
-/// Runs `kernel` on row `y` in double precision with the lanes of `isa`.
-pub fn row_f64<K: RowKernel>(isa: Isa, kernel: &K, y: u32, out: &mut [Pixel]) -> Counters {
+/// Runs `kernel` on the band from row `y0` in double precision with the
+/// lanes of `isa`.
+pub fn band_f64<K: BandKernel>(isa: Isa, kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
     match isa.0 {
-        // SAFETY: as in row_f32.
+        // SAFETY: as in band_f32.
         #[cfg(target_arch = "x86_64")]
-        Kind::Avx512 => unsafe { avx512_f64(kernel, y, out) },
+        Kind::Avx512 => unsafe { avx512_f64(kernel, y0, width, out) },
         #[cfg(target_arch = "x86_64")]
-        Kind::Avx2 => unsafe { avx2_f64(kernel, y, out) },
-        _ => kernel.row::<Lanes<f64, { 2 * INTERLEAVE }>>(y, out),
+        Kind::Avx2 => unsafe { avx2_f64(kernel, y0, width, out) },
+        _ => kernel.band::<Lanes<f64, { packet_lanes(Kind::Portable, 8) }>>(y0, width, out),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
-unsafe fn avx512_f32<K: RowKernel>(kernel: &K, y: u32, out: &mut [Pixel]) -> Counters {
-    kernel.row::<Lanes<f32, { 16 * INTERLEAVE }>>(y, out)
+unsafe fn avx512_f32<K: BandKernel>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
+    kernel.band::<Lanes<f32, { packet_lanes(Kind::Avx512, 4) }>>(y0, width, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
-unsafe fn avx512_f64<K: RowKernel>(kernel: &K, y: u32, out: &mut [Pixel]) -> Counters {
-    kernel.row::<Lanes<f64, { 8 * INTERLEAVE }>>(y, out)
+unsafe fn avx512_f64<K: BandKernel>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
+    kernel.band::<Lanes<f64, { packet_lanes(Kind::Avx512, 8) }>>(y0, width, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn avx2_f32<K: RowKernel>(kernel: &K, y: u32, out: &mut [Pixel]) -> Counters {
-    kernel.row::<Lanes<f32, { 8 * INTERLEAVE }>>(y, out)
+unsafe fn avx2_f32<K: BandKernel>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
+    kernel.band::<Lanes<f32, { packet_lanes(Kind::Avx2, 4) }>>(y0, width, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn avx2_f64<K: RowKernel>(kernel: &K, y: u32, out: &mut [Pixel]) -> Counters {
-    kernel.row::<Lanes<f64, { 4 * INTERLEAVE }>>(y, out)
+unsafe fn avx2_f64<K: BandKernel>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
+    kernel.band::<Lanes<f64, { packet_lanes(Kind::Avx2, 8) }>>(y0, width, out)
 }

@@ -65,6 +65,10 @@ pub trait Packet: Real {
     fn sum(self) -> f64 {
         (0..Self::LANES).map(|i| self.lane(i)).sum()
     }
+    /// The smallest lane (+∞ for none smaller).
+    fn min_lane(self) -> f64;
+    /// The largest lane (−∞ for none larger).
+    fn max_lane(self) -> f64;
 }
 
 macro_rules! lanes_impl {
@@ -238,6 +242,35 @@ macro_rules! lanes_impl {
             fn mask_from_fn(mut f: impl FnMut(usize) -> bool) -> Self::Mask {
                 LaneMask(lanewise(|i| -(f(i) as $m)))
             }
+            #[inline(always)]
+            fn min_lane(self) -> f64 {
+                flop(N, 1);
+                // Halving folds (N is a power of two): log2(N) vector
+                // minima rather than a chain of N scalar ones.
+                debug_assert!(N.is_power_of_two());
+                let mut v = self.0;
+                let mut n = N;
+                while n > 1 {
+                    n /= 2;
+                    for i in 0..n {
+                        v[i] = if v[i + n] < v[i] { v[i + n] } else { v[i] };
+                    }
+                }
+                v[0] as f64
+            }
+            #[inline(always)]
+            fn max_lane(self) -> f64 {
+                flop(N, 1);
+                let mut v = self.0;
+                let mut n = N;
+                while n > 1 {
+                    n /= 2;
+                    for i in 0..n {
+                        v[i] = if v[i + n] > v[i] { v[i + n] } else { v[i] };
+                    }
+                }
+                v[0] as f64
+            }
         }
 
         impl<const N: usize> Lanes<$t, N> {
@@ -305,5 +338,9 @@ mod tests {
         assert!(!(m & !m).any());
         assert_eq!(Lanes::select(m, a, b).0, [1.0, 2.0, 2.5, 2.5]);
         assert_eq!(a.sum(), 10.0);
+        assert_eq!(a.min_lane(), 1.0);
+        assert_eq!(a.max_lane(), 4.0);
+        let odd = Lanes::<f32, 8>([3.0, -1.0, 7.0, 2.0, 9.5, 0.0, -4.0, 8.0]);
+        assert_eq!((odd.min_lane(), odd.max_lane()), (-4.0, 9.5));
     }
 }
