@@ -11,6 +11,7 @@
 //! ```
 
 pub mod bench;
+pub mod bvh;
 pub mod camera;
 pub mod engine;
 pub mod error;

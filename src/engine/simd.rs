@@ -14,6 +14,7 @@
 //! differs).
 
 use super::{Engine, Job, Precision, render_by_bands};
+use crate::bvh::{Aabb, Bvh};
 use crate::camera::Camera;
 use crate::film::{Image, Pixel};
 use crate::instance::Instance;
@@ -129,6 +130,37 @@ impl Bound {
     }
 }
 
+/// A packet's rays prepared for box tests: reciprocal directions, with
+/// zero components replaced by a tiny number of the same sign (so that no
+/// 0 · ∞ appears; the box is then crossed over an enormous t, as it should).
+struct Slabs<L: Packet> {
+    inv: Vec3<L>,
+}
+
+impl<L: Packet> Slabs<L> {
+    #[inline(always)]
+    fn new(rays: &Rays<L>) -> Self {
+        let (zero, tiny) = (L::of(0.0), L::of(1e-20));
+        let safe = |x: L| L::select(x.abs().lt(tiny), L::select(x.lt(zero), -tiny, tiny), x);
+        let one = L::of(1.0);
+        Slabs { inv: Vec3::new(one / safe(rays.d.x), one / safe(rays.d.y), one / safe(rays.d.z)) }
+    }
+
+    /// Whether some active ray passes within `margin` of the box before its
+    /// `t_max` (the slab test; every ray of a face's margin crosses the
+    /// inflated slab over a t interval at least `margin` longer at each
+    /// end, far beyond the rounding of the test).
+    #[inline(always)]
+    fn reach(&self, rays: &Rays<L>, b: &Aabb, margin: f64) -> bool {
+        let m = DVec3::splat(margin);
+        let t1 = (Vec3::<L>::of(b.lo - m) - rays.o).mul_elem(self.inv);
+        let t2 = (Vec3::<L>::of(b.hi + m) - rays.o).mul_elem(self.inv);
+        let near = t1.x.min(t2.x).max(t1.y.min(t2.y)).max(t1.z.min(t2.z));
+        let far = t1.x.max(t2.x).min(t1.y.max(t2.y)).min(t1.z.max(t2.z));
+        (rays.active & near.le(far) & far.ge(L::of(0.0)) & near.le(rays.t_max)).any()
+    }
+}
+
 /// The stretch of t over which some ray of a packet is within an object's
 /// bound.
 #[derive(Clone, Copy, Debug)]
@@ -183,6 +215,10 @@ pub(crate) struct PacketTracer<'a> {
     /// identity, and their bounds.
     objects: Vec<Instance<Shape>>,
     bounds: Vec<Bound>,
+    /// The objects with a ball bound, in a hierarchy of boxes; the others
+    /// (planes: half-spaces) are tested one by one.
+    bvh: Bvh,
+    unbounded: Vec<u32>,
     materials: Vec<Material>,
     lights: Vec<(DVec3, DVec3)>,
     camera: Camera,
@@ -200,11 +236,22 @@ impl<'a> PacketTracer<'a> {
         let camera = Camera::new(&scene.camera, conv, settings.width, settings.height);
         let objects: Vec<_> =
             scene.objects.iter().map(|o| Instance::skipping_identity(o.shape.clone(), o, conv)).collect();
+        let bounds: Vec<Bound> = objects.iter().map(Bound::of).collect();
+        let mut balls = Vec::new();
+        let mut unbounded = Vec::new();
+        for (i, b) in bounds.iter().enumerate() {
+            match *b {
+                Bound::Ball { center, radius } => balls.push((i as u32, center, radius)),
+                Bound::HalfSpace { .. } => unbounded.push(i as u32),
+            }
+        }
         PacketTracer {
             cull: culling.then(|| cull_margin(scene, settings, camera.origin)),
             bounded: culling && !matches!(settings.shadows, Shadows::Soft { .. }),
             settings,
-            bounds: objects.iter().map(Bound::of).collect(),
+            bounds: bounds.clone(),
+            bvh: Bvh::build(&balls),
+            unbounded,
             objects,
             materials: scene.objects.iter().map(|o| o.material.clone()).collect(),
             lights: scene.lights.iter().map(|l| (l.position, l.emission)).collect(),
@@ -238,11 +285,16 @@ impl<'a> PacketTracer<'a> {
                 c.list.extend((0..self.objects.len() as u32).map(|object| Candidate { span: Span::ALWAYS, object }))
             }
             Some(margin) => {
-                for (object, bound) in self.bounds.iter().enumerate() {
-                    if let Some(span) = bound.span(rays, margin) {
-                        c.list.push(Candidate { span, object: object as u32 });
+                let mut consider = |object: u32| {
+                    if let Some(span) = self.bounds[object as usize].span(rays, margin) {
+                        c.list.push(Candidate { span, object });
                     }
+                };
+                for &object in &self.unbounded {
+                    consider(object);
                 }
+                let slabs = Slabs::new(rays);
+                self.bvh.visit(|b| slabs.reach(rays, b, margin), consider);
                 // Nearest entry first: a step evaluates the list up to the
                 // first object it cannot reach.
                 c.list.sort_unstable_by(|a, b| a.span.enter.total_cmp(&b.span.enter));

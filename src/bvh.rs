@@ -1,0 +1,190 @@
+//! A bounding volume hierarchy over the bounding balls of a scene's objects.
+//!
+//! Culling asks, for every packet of rays, which objects some ray can reach.
+//! Asked of each object in turn that costs a ray–ball test per object and
+//! march, which for 10,000 objects is most of the render. The hierarchy
+//! groups nearby objects under axis-aligned boxes: a packet that misses a
+//! box skips everything under it, so a query costs about the logarithm of
+//! the object count plus the objects actually reached.
+//!
+//! Built once per render by median splits along the widest axis of the
+//! centres; leaves hold up to [`Bvh::LEAF`] objects. Traversal uses a
+//! fixed-size stack: the render loop allocates nothing.
+
+use glam::DVec3;
+
+/// An axis-aligned box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    pub lo: DVec3,
+    pub hi: DVec3,
+}
+
+impl Aabb {
+    const EMPTY: Aabb = Aabb { lo: DVec3::INFINITY, hi: DVec3::NEG_INFINITY };
+
+    fn of_ball(center: DVec3, radius: f64) -> Aabb {
+        Aabb { lo: center - DVec3::splat(radius), hi: center + DVec3::splat(radius) }
+    }
+
+    fn union(self, o: Aabb) -> Aabb {
+        Aabb { lo: self.lo.min(o.lo), hi: self.hi.max(o.hi) }
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    bounds: Aabb,
+    /// A leaf: its objects are `items[start..start + count]`. Inner node
+    /// (`count == 0`): its children are nodes `start` and `start + 1`.
+    start: u32,
+    count: u32,
+}
+
+/// The hierarchy: boxes over the items it was built from, by index.
+#[derive(Clone, Debug, Default)]
+pub struct Bvh {
+    nodes: Vec<Node>,
+    items: Vec<u32>,
+}
+
+impl Bvh {
+    /// Most objects per leaf.
+    pub const LEAF: usize = 4;
+    /// Depth bound of the traversal stack: median splits give a depth of
+    /// log2(n / LEAF) + 1, far below this for any scene that fits in memory.
+    const STACK: usize = 64;
+
+    /// Builds the hierarchy over balls given as (item, centre, radius).
+    pub fn build(balls: &[(u32, DVec3, f64)]) -> Bvh {
+        let mut bvh = Bvh { nodes: Vec::with_capacity(2 * balls.len() / Self::LEAF + 1), items: Vec::new() };
+        if balls.is_empty() {
+            return bvh;
+        }
+        let mut work: Vec<(u32, DVec3, f64)> = balls.to_vec();
+        bvh.nodes.push(Node { bounds: Aabb::EMPTY, start: 0, count: 0 });
+        bvh.split(0, &mut work, 0);
+        bvh.items = work.iter().map(|b| b.0).collect();
+        bvh
+    }
+
+    /// Fills node `at` with the balls `part` (which start at `offset` in the
+    /// final item order), splitting it while it holds more than a leaf.
+    fn split(&mut self, at: usize, part: &mut [(u32, DVec3, f64)], offset: usize) {
+        let bounds = part.iter().fold(Aabb::EMPTY, |b, &(_, c, r)| b.union(Aabb::of_ball(c, r)));
+        if part.len() <= Self::LEAF {
+            self.nodes[at] = Node { bounds, start: offset as u32, count: part.len() as u32 };
+            return;
+        }
+        let centres = part.iter().fold(Aabb::EMPTY, |b, &(_, c, _)| b.union(Aabb::of_ball(c, 0.0)));
+        let extent = centres.hi - centres.lo;
+        let axis = if extent.x >= extent.y && extent.x >= extent.z {
+            0
+        } else if extent.y >= extent.z {
+            1
+        } else {
+            2
+        };
+        let mid = part.len() / 2;
+        part.select_nth_unstable_by(mid, |a, b| a.1[axis].total_cmp(&b.1[axis]));
+        let first = self.nodes.len();
+        self.nodes[at] = Node { bounds, start: first as u32, count: 0 };
+        self.nodes.push(Node { bounds: Aabb::EMPTY, start: 0, count: 0 });
+        self.nodes.push(Node { bounds: Aabb::EMPTY, start: 0, count: 0 });
+        let (left, right) = part.split_at_mut(mid);
+        self.split(first, left, offset);
+        self.split(first + 1, right, offset + mid);
+    }
+
+    /// Calls `leaf` with every item under a box that `reaches` accepts
+    /// (and all of whose ancestors it accepts).
+    #[inline(always)]
+    pub fn visit(&self, mut reaches: impl FnMut(&Aabb) -> bool, mut leaf: impl FnMut(u32)) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let mut stack = [0u32; Self::STACK];
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let node = self.nodes[stack[top] as usize];
+            if !reaches(&node.bounds) {
+                continue;
+            }
+            if node.count > 0 {
+                for &item in &self.items[node.start as usize..(node.start + node.count) as usize] {
+                    leaf(item);
+                }
+            } else {
+                assert!(top + 2 <= Self::STACK, "bounding volume hierarchy deeper than {}", Self::STACK);
+                stack[top] = node.start + 1;
+                stack[top + 1] = node.start;
+                top += 2;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    fn balls(n: usize, seed: u64) -> Vec<(u32, DVec3, f64)> {
+        let mut rng = Rng::new(seed);
+        let mut u = || rng.next_f64() * 2.0 - 1.0;
+        (0..n as u32).map(|i| (i, DVec3::new(u() * 50.0, u() * 50.0, u() * 50.0), 0.1 + u().abs() * 3.0)).collect()
+    }
+
+    /// Every item is in exactly one leaf, and every box holds its items.
+    #[test]
+    fn leaves_cover_every_ball_once() {
+        for n in [0, 1, 3, 4, 5, 97, 1000] {
+            let b = balls(n, n as u64);
+            let bvh = Bvh::build(&b);
+            let mut seen = vec![0; n];
+            bvh.visit(|_| true, |i| seen[i as usize] += 1);
+            assert!(seen.iter().all(|&s| s == 1), "n = {n}");
+            for node in &bvh.nodes {
+                let items = if node.count > 0 {
+                    bvh.items[node.start as usize..(node.start + node.count) as usize].to_vec()
+                } else {
+                    continue;
+                };
+                for i in items {
+                    let (_, c, r) = b[i as usize];
+                    let ball = Aabb::of_ball(c, r);
+                    assert!(node.bounds.lo.cmple(ball.lo).all() && node.bounds.hi.cmpge(ball.hi).all());
+                }
+            }
+        }
+    }
+
+    /// A query visits exactly the balls whose box it accepts, here those
+    /// overlapping a region, and prunes the rest.
+    #[test]
+    fn queries_find_what_a_scan_finds() {
+        let b = balls(2000, 7);
+        let bvh = Bvh::build(&b);
+        let region = Aabb { lo: DVec3::new(-10.0, -5.0, -20.0), hi: DVec3::new(5.0, 8.0, 0.0) };
+        let overlaps = |a: &Aabb| a.lo.cmple(region.hi).all() && a.hi.cmpge(region.lo).all();
+        let mut tested = 0;
+        let mut found = Vec::new();
+        bvh.visit(
+            |a| {
+                tested += 1;
+                overlaps(a)
+            },
+            |i| {
+                let (_, c, r) = b[i as usize];
+                if overlaps(&Aabb::of_ball(c, r)) {
+                    found.push(i);
+                }
+            },
+        );
+        found.sort();
+        let scan: Vec<u32> = b.iter().filter(|(_, c, r)| overlaps(&Aabb::of_ball(*c, *r))).map(|x| x.0).collect();
+        assert_eq!(found, scan);
+        assert!(tested < bvh.nodes.len() / 2, "{tested} of {} boxes tested", bvh.nodes.len());
+    }
+}
