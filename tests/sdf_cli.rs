@@ -25,7 +25,12 @@ fn sdf(args: &[&str], stdin: &[u8]) -> (Option<i32>, Vec<u8>, String) {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    child.stdin.take().unwrap().write_all(stdin).unwrap();
+    // A child that refuses its arguments exits without reading its input:
+    // the pipe may then be closed before everything is written.
+    match child.stdin.take().unwrap().write_all(stdin) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => panic!("writing to sphere sdf: {e}"),
+        _ => {}
+    }
     let out = child.wait_with_output().unwrap();
     (out.status.code(), out.stdout, String::from_utf8_lossy(&out.stderr).into_owned())
 }

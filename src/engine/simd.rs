@@ -96,6 +96,9 @@ impl Bound {
     fn span<L: Packet>(&self, rays: &Rays<L>, margin: f64) -> Option<Span> {
         let Rays { o, d, t_max, active } = *rays;
         let (zero, inf) = (L::of(0.0), L::of(f64::INFINITY));
+        // Which rays reach the bound is decided first, without a square
+        // root or a division: most bounds a packet is tested against it
+        // does not reach.
         let (enter, leave, reached) = match *self {
             Bound::Ball { center, radius } => {
                 let r2 = L::of((radius + margin) * (radius + margin));
@@ -104,26 +107,38 @@ impl Bound {
                 // squared distance there (a cross product: no cancellation).
                 let b = oc.dot(d);
                 let disc = r2 - oc.cross(d).length_squared();
+                // The line passes the ball (disc ≥ 0), the exit b + √disc is
+                // ahead (b ≥ 0, or the origin is inside: b² ≤ disc) and the
+                // entry b − √disc comes before t_max.
+                let late = b - t_max;
+                let reached =
+                    active & disc.ge(zero) & (b.ge(zero) | b.sq().le(disc)) & (late.le(zero) | late.sq().le(disc));
+                if !reached.any() {
+                    return None;
+                }
                 let half = L::select(disc.gt(zero), disc, zero).sqrt();
-                let (enter, leave) = ((b - half).max(zero), b + half);
-                (enter, leave, active & disc.ge(zero) & leave.ge(zero) & enter.le(t_max))
+                ((b - half).max(zero), b + half, reached)
             }
             Bound::HalfSpace { normal, offset } => {
                 let n = Vec3::<L>::of(normal);
                 let above = o.dot(n) - L::of(offset + margin);
                 let approach = -d.dot(n);
                 let inside = above.lt(zero);
+                let toward = approach.gt(zero);
+                let reached = active & (inside | (toward & above.le(approach * t_max)));
+                if !reached.any() {
+                    return None;
+                }
                 // Rays inside the slab leave it when they rise past its top;
                 // rays above enter it at above / approach.
                 let rising = approach.lt(zero);
                 let leave = L::select(inside & rising, above / approach, inf);
-                let toward = approach.gt(zero);
                 let enter =
                     L::select(inside, zero, L::select(toward, above / L::select(toward, approach, L::of(1.0)), inf));
-                (enter, leave, active & (inside | (toward & enter.le(t_max))))
+                (enter, leave, reached)
             }
         };
-        reached.any().then(|| Span {
+        Some(Span {
             enter: L::select(reached, enter, inf).min_lane(),
             leave: L::select(reached, leave, -inf).max_lane(),
         })
