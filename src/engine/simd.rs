@@ -145,6 +145,22 @@ impl Bound {
     }
 }
 
+/// A box around the active rays of a packet from their origins to their
+/// `t_max` (which must be finite; the margin of the tests that use it
+/// covers the rounding of the end points).
+#[inline(always)]
+fn segment_box<L: Packet>(rays: &Rays<L>) -> Aabb {
+    let Rays { o, d, t_max, active } = *rays;
+    let end = o + d * t_max;
+    let (inf, ninf) = (L::of(f64::INFINITY), L::of(f64::NEG_INFINITY));
+    let low = |a: L, b: L| L::select(active, a.min(b), inf).min_lane();
+    let high = |a: L, b: L| L::select(active, a.max(b), ninf).max_lane();
+    Aabb {
+        lo: DVec3::new(low(o.x, end.x), low(o.y, end.y), low(o.z, end.z)),
+        hi: DVec3::new(high(o.x, end.x), high(o.y, end.y), high(o.z, end.z)),
+    }
+}
+
 /// A packet's rays prepared for box tests: reciprocal directions, with
 /// zero components replaced by a tiny number of the same sign (so that no
 /// 0 · ∞ appears; the box is then crossed over an enormous t, as it should).
@@ -305,7 +321,19 @@ impl<'a> PacketTracer<'a> {
                         c.list.push(Candidate { span, object });
                     }
                 };
+                // Planes are unbounded: each is tested, first in scalar
+                // arithmetic against a box around the packet's segments.
+                let segments = segment_box(rays);
                 for &object in &self.unbounded {
+                    if let Bound::HalfSpace { normal, offset } = self.bounds[object as usize] {
+                        let centre = (segments.lo + segments.hi) * 0.5;
+                        let half = (segments.hi - segments.lo) * 0.5;
+                        // The lowest point of the box above the plane's slab:
+                        // no ray comes near the plane.
+                        if normal.dot(centre) - normal.abs().dot(half) - offset > margin {
+                            continue;
+                        }
+                    }
                     consider(object);
                 }
                 let slabs = Slabs::new(rays);
