@@ -1,13 +1,15 @@
 //! The `simd` engine: SIMD across rays.
 //!
-//! Rays travel in packets of `L::LANES` horizontally adjacent pixels; every
-//! step evaluates each object's SDF once for all lanes (the generic SDF code,
-//! instantiated for [`Lanes`](crate::simd::Lanes)). Objects are grouped by
-//! kind so that each group's loop is one straight-line kernel. Shadow and
+//! Rays travel in packets of `L::LANES` pixels, a tile as square as the lane
+//! count allows (see [`isa::tile_shape`]); a step evaluates each candidate
+//! object's SDF once for all lanes (the generic SDF code, instantiated for
+//! [`Lanes`](crate::simd::Lanes)). With culling, the candidates are the
+//! objects some ray of the packet reaches (found through a bounding volume
+//! hierarchy), and a step stops at the first one it cannot reach. Shadow and
 //! reflection rays are packets too: reflections are followed iteratively
 //! with a per-lane throughput, which is the recursion of `docs/shading.md`
-//! unrolled. Lanes that are done (hit, missed, or padding past the row end)
-//! are masked off; a packet steps while any lane is active.
+//! unrolled. Lanes that are done (hit, missed, or padding past the image
+//! edge) are masked off; a packet steps while any lane is active.
 //!
 //! Per lane, the arithmetic is that of the scalar engines, so images agree
 //! with `baseline` to rounding (and exactly where no tie or summation order
@@ -324,10 +326,10 @@ impl<'a> PacketTracer<'a> {
                 // Planes are unbounded: each is tested, first in scalar
                 // arithmetic against a box around the packet's segments.
                 let segments = segment_box(rays);
+                let centre = (segments.lo + segments.hi) * 0.5;
+                let half = (segments.hi - segments.lo) * 0.5;
                 for &object in &self.unbounded {
                     if let Bound::HalfSpace { normal, offset } = self.bounds[object as usize] {
-                        let centre = (segments.lo + segments.hi) * 0.5;
-                        let half = (segments.hi - segments.lo) * 0.5;
                         // The lowest point of the box above the plane's slab:
                         // no ray comes near the plane.
                         if normal.dot(centre) - normal.abs().dot(half) - offset > margin {

@@ -24,14 +24,17 @@ enum Kind {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Isa(Kind);
 
-/// Packets of f64 hold this many native vectors, so that independent rays
-/// hide the latency of the step-to-step dependency of the march.
-pub const F64_INTERLEAVE: usize = 2;
+/// Packets of f64 hold this many native vectors. Two (16 lanes, 4×4 tiles)
+/// were meant to hide the latency of the step-to-step dependency of the
+/// march; since steps stop at the first bound they cannot reach, a step
+/// also carries per-packet work (lane reductions, a branch per object), and
+/// one vector (8 lanes, 4×2 tiles) measured 1.18× faster on bench96
+/// (1000×500, 2 threads, median of 8 interleaved pairs).
+pub const F64_INTERLEAVE: usize = 1;
 
-/// Packets of f32 hold this many native vectors. One: a native f32 vector
-/// already holds as many rays as two f64 ones, and LLVM does not vectorise
-/// the arrays of 32 f32 lanes that two would need (it built them element
-/// by element, measured slower than f64).
+/// Packets of f32 hold this many native vectors: one. LLVM does not
+/// vectorise the arrays of 32 f32 lanes that two would need (it built them
+/// element by element; bench96 ran slower in f32 than in f64).
 pub const F32_INTERLEAVE: usize = 1;
 
 /// Lanes of a packet of `lane_bytes`-byte numbers (4: f32, 8: f64) on `kind`.
