@@ -282,7 +282,7 @@ impl<'a> PacketTracer<'a> {
             cull: culling.then(|| cull_margin(scene, settings, camera.origin)),
             bounded: culling && !matches!(settings.shadows, Shadows::Soft { .. }),
             settings,
-            bounds: bounds.clone(),
+            bounds,
             bvh: Bvh::build(&balls),
             unbounded,
             objects,
