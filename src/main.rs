@@ -4,7 +4,7 @@ mod bench_cli;
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use sphere::engine::{self, Precision, RenderOptions};
+use sphere::engine::{self, Culling, Precision, RenderOptions};
 use sphere::rotation::RotationConvention;
 use sphere::settings::{self, Shadows, limits};
 use sphere::{Error, Scene, Settings, output};
@@ -94,9 +94,14 @@ struct RenderArgs {
     /// Print render statistics.
     #[arg(long)]
     stats: bool,
-    /// Evaluate every object at every step, even those no ray of a packet
-    /// can reach (the simd engine culls them by default).
-    #[arg(long)]
+    /// How the simd engine skips objects: "exact" (default: only where a
+    /// bound proves them farther than the nearest, same image as "off"),
+    /// "bounded" (also those a step cannot reach: fewer steps, slightly
+    /// different image) or "off" (every object at every step).
+    #[arg(long, value_parser = Culling::NAMES)]
+    culling: Option<String>,
+    /// The same as --culling off.
+    #[arg(long, conflicts_with = "culling")]
     no_culling: bool,
     /// Rotation convention: "course" (default) or "sphere" (the C++ SPHERE tracer's).
     #[arg(long, value_parser = RotationConvention::NAMES)]
@@ -171,7 +176,11 @@ fn render(args: RenderArgs) -> Result<(), Error> {
         engine: args.engine.clone(),
         precision: Precision::from_name(&args.precision).expect("clap checked the name"),
         threads: args.threads,
-        culling: !args.no_culling,
+        culling: match (&args.culling, args.no_culling) {
+            (_, true) => Culling::Off,
+            (Some(name), _) => Culling::from_name(name).expect("clap checked the name"),
+            (None, false) => Culling::Exact,
+        },
     };
 
     let rows = AtomicU32::new(0);

@@ -7,7 +7,7 @@
 //! pixel can then flip between objects. Their tolerance is measured (see
 //! F32_WITHIN_1 and F32_WITHIN_8) rather than assumed.
 
-use sphere::engine::{self, Precision};
+use sphere::engine::{self, Culling, Precision};
 use sphere::{Image, RenderOptions, Scene, Settings, render};
 use std::path::PathBuf;
 
@@ -33,10 +33,10 @@ fn scenes() -> Vec<(String, Scene)> {
 }
 
 fn render_with(scene: &Scene, engine: &str, precision: Precision) -> Image {
-    render_culled(scene, engine, precision, true)
+    render_culled(scene, engine, precision, Culling::Exact)
 }
 
-fn render_culled(scene: &Scene, engine: &str, precision: Precision, culling: bool) -> Image {
+fn render_culled(scene: &Scene, engine: &str, precision: Precision, culling: Culling) -> Image {
     let settings = Settings { width: 80, height: 45, spp: 1, ..scene.settings.clone() };
     let options = RenderOptions { engine: engine.into(), precision, threads: None, culling };
     render(scene, &settings, &options, &|_| {}).unwrap().image
@@ -85,22 +85,44 @@ fn engines_agree_with_the_baseline() {
     assert!(failures.is_empty(), "engines disagree with the baseline: {failures:#?}");
 }
 
-/// Culling changes which objects a march evaluates, so steps are longer
-/// (never past a surface) and a march stops at a slightly different point
-/// within epsilon of the same surface: the image must stay that of the full
-/// evaluation, with no pixel on another object. In f32, where a march stops
-/// depends on the rounding of every step before, so a changed step sequence
-/// moves pixels as much as f32 itself does: f32 images are held to the f32
-/// tolerance of the engines test (at 320x180 the showcase's f32 image moved
-/// on 0.05% of channel values with culling, 0.12% against the f64
-/// baseline).
+/// Exact culling skips only objects a bound proves farther than the
+/// nearest: every step is the full scene's distance, so images (colour,
+/// depth, normal, id and step count) are those without culling to the last
+/// bit, in both precisions.
 #[test]
-fn culling_keeps_the_image() {
+fn exact_culling_keeps_the_image_exactly() {
     let mut failures = Vec::new();
     for (name, scene) in scenes() {
         for precision in [Precision::F64, Precision::F32] {
-            let full = render_culled(&scene, "simd", precision, false);
-            let culled = render_culled(&scene, "simd", precision, true);
+            let full = render_culled(&scene, "simd", precision, Culling::Off);
+            let culled = render_culled(&scene, "simd", precision, Culling::Exact);
+            let differ = full.pixels.iter().zip(&culled.pixels).filter(|(p, q)| p != q).count();
+            println!("{name:>13} simd {}: exact culling changes {differ} pixels", precision.name());
+            if differ > 0 {
+                let first = full.pixels.iter().zip(&culled.pixels).find(|(p, q)| p != q);
+                failures.push(format!("{name} {}: {differ} pixels, first {first:?}", precision.name()));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "exact culling changes images: {failures:#?}");
+}
+
+/// Bounded culling also skips objects a step cannot reach, so steps are
+/// longer (never past a surface) and a march stops at a slightly different
+/// point within epsilon of the same surface: the image must stay that of
+/// the full evaluation, with no pixel on another object. In f32, where a
+/// march stops depends on the rounding of every step before, so a changed
+/// step sequence moves pixels as much as f32 itself does: f32 images are
+/// held to the f32 tolerance of the engines test (at 320x180 the
+/// showcase's f32 image moved on 0.05% of channel values with culling,
+/// 0.12% against the f64 baseline).
+#[test]
+fn bounded_culling_keeps_the_image() {
+    let mut failures = Vec::new();
+    for (name, scene) in scenes() {
+        for precision in [Precision::F64, Precision::F32] {
+            let full = render_culled(&scene, "simd", precision, Culling::Off);
+            let culled = render_culled(&scene, "simd", precision, Culling::Bounded);
             let (w1, w8, edges) = compare(&full, &culled);
             println!("{name:>13} simd {}: culled vs full within 1/255 {w1:.4}, within 8/255 {w8:.4}", precision.name());
             let close = match precision {
@@ -112,5 +134,5 @@ fn culling_keeps_the_image() {
             }
         }
     }
-    assert!(failures.is_empty(), "culling changes images: {failures:#?}");
+    assert!(failures.is_empty(), "bounded culling changes images: {failures:#?}");
 }

@@ -19,7 +19,7 @@ pub use machine::Machine;
 pub use report::{CSV_COLUMNS, to_csv, to_table};
 pub use stats::Interval;
 
-use crate::engine::{self, Precision, RenderOptions};
+use crate::engine::{self, Culling, Precision, RenderOptions};
 use crate::error::{Error, Result};
 use crate::rng::Rng;
 use crate::scene::Scene;
@@ -255,7 +255,7 @@ pub fn run(plan: &Plan, event: &mut dyn FnMut(Event)) -> Result<Report> {
             engine: c.engine.clone(),
             precision: Precision::from_name(c.precision).expect("a precision name"),
             threads: Some(c.threads),
-            culling: true,
+            culling: Culling::Exact,
         };
         let r = engine::render(s, &settings, &options, &|_| {})?;
         Ok((r.stats.wall_time.as_secs_f64(), r.stats.counters))

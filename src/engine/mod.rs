@@ -59,15 +59,45 @@ impl Precision {
     }
 }
 
+/// Whether and how an engine skips objects at a march step (the `simd`
+/// engine; the scalar engines always evaluate everything they need).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Culling {
+    /// Every object at every step.
+    Off,
+    /// Skip an object only where a bound proves it farther than the nearest
+    /// one: every step is the full scene's distance, so the image is that of
+    /// `Off` to the last bit.
+    Exact,
+    /// Also skip objects a step cannot reach: steps may be longer than the
+    /// distance to them (never into them), so marches take fewer steps and
+    /// end a little elsewhere.
+    Bounded,
+}
+
+impl Culling {
+    pub const NAMES: [&'static str; 3] = ["off", "exact", "bounded"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Culling::Off => "off",
+            Culling::Exact => "exact",
+            Culling::Bounded => "bounded",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Culling> {
+        [Culling::Off, Culling::Exact, Culling::Bounded].into_iter().find(|c| c.name() == name)
+    }
+}
+
 /// What one render is asked to do.
 pub struct Job<'a> {
     pub scene: &'a Scene,
     pub settings: &'a Settings,
     pub precision: Precision,
-    /// Whether engines that can skip objects no ray of a packet reaches do
-    /// so (the image stays that of the full evaluation up to the last
-    /// steps of each march, see `docs/engines.md`).
-    pub culling: bool,
+    /// How engines that can skip objects do so (see [`Culling`]).
+    pub culling: Culling,
     /// Called with the number of rows finished so far (from any thread).
     pub progress: &'a (dyn Fn(u32) + Sync),
 }
@@ -102,13 +132,18 @@ pub struct RenderOptions {
     pub precision: Precision,
     /// Worker threads; `None` uses one per core.
     pub threads: Option<usize>,
-    /// Skip objects that no ray of a packet can reach (engines that cull).
-    pub culling: bool,
+    /// How engines that cull skip objects.
+    pub culling: Culling,
 }
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        RenderOptions { engine: "baseline".to_string(), precision: Precision::F64, threads: None, culling: true }
+        RenderOptions {
+            engine: "baseline".to_string(),
+            precision: Precision::F64,
+            threads: None,
+            culling: Culling::Exact,
+        }
     }
 }
 

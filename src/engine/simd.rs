@@ -15,7 +15,7 @@
 //! with `baseline` to rounding (and exactly where no tie or summation order
 //! differs).
 
-use super::{Engine, Job, Precision, render_by_bands};
+use super::{Culling, Engine, Job, Precision, render_by_bands};
 use crate::bvh::{Aabb, Bvh};
 use crate::camera::Camera;
 use crate::film::{Image, Pixel};
@@ -147,6 +147,60 @@ impl Bound {
     }
 }
 
+/// `f` itself: lets a closure bound to a name carry `#[inline(always)]`
+/// (stable Rust takes attributes on closures only as arguments). Kernels
+/// need it: a closure that is not inlined is compiled without the kernel's
+/// target features.
+#[inline(always)]
+fn inlined<F>(f: F) -> F {
+    f
+}
+
+/// Whether some active lane at `p` is within `best` (plus `slack`) of the
+/// box: a ball inside it may be nearer than `best`.
+#[inline(always)]
+fn box_may_be_nearer<L: Packet>(b: &Aabb, p: Vec3<L>, best: L, slack: f64, active: L::Mask) -> bool {
+    let e = Vec3::new(outside(b.lo.x, b.hi.x, p.x), outside(b.lo.y, b.hi.y, p.y), outside(b.lo.z, b.hi.z, p.z));
+    let r = best.max(L::of(0.0)) + L::of(slack);
+    (active & e.length_squared().le(r * r)).any()
+}
+
+/// How far `x` lies outside `[lo, hi]` (0 inside).
+#[inline(always)]
+fn outside<L: Packet>(lo: f64, hi: f64, x: L) -> L {
+    (L::of(lo) - x).max(x - L::of(hi)).max(L::of(0.0))
+}
+
+/// The nearest of the objects offered so far, per lane.
+#[derive(Clone, Copy)]
+struct Nearest<L: Packet> {
+    best: L,
+    id: L,
+    /// Where the nearest is in the candidate list (exact culling).
+    slot: L,
+    evaluated: u32,
+}
+
+impl<L: Packet> Nearest<L> {
+    #[inline(always)]
+    fn new() -> Self {
+        Nearest { best: L::of(f64::INFINITY), id: L::of(-1.0), slot: L::of(-1.0), evaluated: 0 }
+    }
+
+    /// Takes `d`, the distance to `object`, where it is nearer; of equal
+    /// distances the lower object index wins, as in scene order, so that
+    /// the order objects are offered in does not change the id.
+    #[inline(always)]
+    fn offer(&mut self, object: u32, slot: usize, d: L) {
+        let index = L::of(object as f64);
+        let nearer = d.lt(self.best) | (d.le(self.best) & index.lt(self.id));
+        self.best = L::select(nearer, d, self.best);
+        self.id = L::select(nearer, index, self.id);
+        self.slot = L::select(nearer, L::of(slot as f64), self.slot);
+        self.evaluated += 1;
+    }
+}
+
 /// A box around the active rays of a packet from their origins to their
 /// `t_max` (which must be finite; the margin of the tests that use it
 /// covers the rounding of the end points).
@@ -229,6 +283,84 @@ struct Candidate {
 #[derive(Default)]
 struct Candidates {
     list: Vec<Candidate>,
+    /// For exact culling, one per candidate (see
+    /// [`PacketTracer::nearest_exact`]).
+    records: Vec<Record>,
+    /// `records[i].least`, side by side, for a quick first pass.
+    least: Vec<f64>,
+    /// `stamp[object] == march` for the candidates of the current march.
+    stamp: Vec<u32>,
+    march: u32,
+    /// Per lane, t plus a lower bound of the distance to every object that
+    /// is not a candidate, from the last search through the hierarchy.
+    rest: [f64; MAX_LANES],
+    /// Per lane, the index in `list` of the nearest candidate at the last
+    /// step (−1 for none).
+    leads: [f64; MAX_LANES],
+    /// Steps of the current march so far.
+    step: u32,
+}
+
+/// What exact culling knows of a candidate during a march.
+#[derive(Clone, Copy)]
+struct Record {
+    /// Per lane, a lower bound of the distance plus the lane's t, from the
+    /// last evaluation (−∞ before the first).
+    lanes: [f64; MAX_LANES],
+    /// The least of `lanes` over the lanes active then.
+    least: f64,
+    /// The step it was last evaluated at.
+    step: u32,
+}
+
+impl Record {
+    const UNSEEN: Record = Record { lanes: [f64::NEG_INFINITY; MAX_LANES], least: f64::NEG_INFINITY, step: 0 };
+}
+
+/// How much farther than the nearest distance the search through the
+/// hierarchy makes objects candidates: each becomes a record checked at
+/// every step, against a search at the next steps (bench96 1000x500: 2 to 4
+/// within noise of each other, 8 slower).
+const PROMOTE: f64 = 2.0;
+
+/// The widest packet (16 f32 lanes of AVX-512).
+const MAX_LANES: usize = 16;
+
+impl Candidates {
+    /// Starts the exact-culling records of a march over `objects` objects,
+    /// once `list` holds its candidates.
+    fn start(&mut self, objects: usize) {
+        self.records.clear();
+        self.records.resize(self.list.len(), Record::UNSEEN);
+        self.least.clear();
+        self.least.resize(self.list.len(), f64::NEG_INFINITY);
+        if self.stamp.len() != objects || self.march == u32::MAX {
+            self.stamp.clear();
+            self.stamp.resize(objects, 0);
+            self.march = 0;
+        }
+        self.march += 1;
+        for c in &self.list {
+            self.stamp[c.object as usize] = self.march;
+        }
+        self.rest = [f64::NEG_INFINITY; MAX_LANES];
+        self.leads = [-1.0; MAX_LANES];
+        self.step = 0;
+    }
+
+    /// Makes `object` a candidate for the rest of the march; returns its
+    /// index in `list`.
+    fn promote(&mut self, object: u32, record: Record) -> usize {
+        self.stamp[object as usize] = self.march;
+        self.list.push(Candidate { span: Span::ALWAYS, object });
+        self.records.push(record);
+        self.least.push(record.least);
+        self.list.len() - 1
+    }
+
+    fn is_candidate(&self, object: u32) -> bool {
+        self.stamp[object as usize] == self.march
+    }
 }
 thread_local! {
     static CANDIDATES: std::cell::RefCell<Candidates> = std::cell::RefCell::default();
@@ -255,16 +387,22 @@ pub(crate) struct PacketTracer<'a> {
     materials: Vec<Material>,
     lights: Vec<(DVec3, DVec3)>,
     camera: Camera,
-    /// With culling, the slack added to every bound (see [`cull_margin`]);
-    /// `None` evaluates every object at every step.
+    culling: Culling,
+    /// With culling, how far from a bound a ray must pass for the object to
+    /// be left out of the packet's candidates (its *margin*); `None`
+    /// evaluates every object at every step.
     cull: Option<f64>,
+    /// The slack added to bounds so that rounding never culls an object a
+    /// ray reaches (see [`cull_margin`]).
+    slack: f64,
     /// Whether steps skip the objects they cannot reach (see
-    /// [`PacketTracer::nearest`]): with culling, unless shadows are soft.
+    /// [`PacketTracer::nearest`]): with bounded culling, unless shadows are
+    /// soft.
     bounded: bool,
 }
 
 impl<'a> PacketTracer<'a> {
-    pub(crate) fn new(scene: &Scene, settings: &'a Settings, culling: bool) -> Self {
+    pub(crate) fn new(scene: &Scene, settings: &'a Settings, culling: Culling) -> Self {
         let conv = settings.rotation_convention;
         let camera = Camera::new(&scene.camera, conv, settings.width, settings.height);
         let objects: Vec<_> =
@@ -278,9 +416,16 @@ impl<'a> PacketTracer<'a> {
                 Bound::HalfSpace { .. } => unbounded.push(i as u32),
             }
         }
+        let slack = cull_margin(scene, settings, camera.origin);
         PacketTracer {
-            cull: culling.then(|| cull_margin(scene, settings, camera.origin)),
-            bounded: culling && !matches!(settings.shadows, Shadows::Soft { .. }),
+            culling,
+            cull: match culling {
+                Culling::Off => None,
+                Culling::Exact => Some(slack + exact_reach(scene)),
+                Culling::Bounded => Some(slack),
+            },
+            slack,
+            bounded: culling == Culling::Bounded && !matches!(settings.shadows, Shadows::Soft { .. }),
             settings,
             bounds,
             bvh: Bvh::build(&balls),
@@ -296,6 +441,12 @@ impl<'a> PacketTracer<'a> {
     /// whose bound some ray passes within `reach` of.
     #[inline(always)]
     fn select<L: Packet>(&self, rays: &Rays<L>, reach: f64, c: &mut Candidates) {
+        if self.culling == Culling::Exact {
+            // Exact steps evaluate whatever may be nearer, candidate or
+            // not: no reach or special case is needed.
+            self.fill(rays, self.cull, c);
+            return c.start(self.objects.len());
+        }
         let cull = self.cull.map(|margin| margin + reach);
         self.fill(rays, cull, c);
         let bulb = |c: &Candidate| matches!(self.objects[c.object as usize].shape, Shape::Mandelbulb(_));
@@ -318,11 +469,14 @@ impl<'a> PacketTracer<'a> {
                 c.list.extend((0..self.objects.len() as u32).map(|object| Candidate { span: Span::ALWAYS, object }))
             }
             Some(margin) => {
-                let mut consider = |object: u32| {
-                    if let Some(span) = self.bounds[object as usize].span(rays, margin) {
-                        c.list.push(Candidate { span, object });
-                    }
-                };
+                let mut consider = inlined(
+                    #[inline(always)]
+                    |object: u32| {
+                        if let Some(span) = self.bounds[object as usize].span(rays, margin) {
+                            c.list.push(Candidate { span, object });
+                        }
+                    },
+                );
                 // Planes are unbounded: each is tested, first in scalar
                 // arithmetic against a box around the packet's segments.
                 let segments = segment_box(rays);
@@ -339,7 +493,11 @@ impl<'a> PacketTracer<'a> {
                     consider(object);
                 }
                 let slabs = Slabs::new(rays);
-                self.bvh.visit(|b| slabs.reach(rays, b, margin), consider);
+                self.bvh.visit(
+                    #[inline(always)]
+                    |b| slabs.reach(rays, b, margin),
+                    consider,
+                );
                 // Nearest entry first: a step evaluates the list up to the
                 // first object it cannot reach.
                 c.list.sort_unstable_by(|a, b| a.span.enter.total_cmp(&b.span.enter));
@@ -347,8 +505,8 @@ impl<'a> PacketTracer<'a> {
         }
     }
 
-    /// Distance to the candidates and the nearest one's id (−1 for none),
-    /// per lane, for rays at `t` (the active ones) that are at `p`, and how
+    /// Distance to the scene and the nearest object's id (−1 for none), per
+    /// lane, for rays at `t` (the active ones) that are at `p`, and how
     /// many objects that took.
     ///
     /// With bounded steps, objects whose span the rays have left, or that
@@ -360,31 +518,218 @@ impl<'a> PacketTracer<'a> {
     /// (measured: 0.14% of the soft_shadows scene's pixels then moved by more
     /// than 1/255, in its penumbrae).
     #[inline(always)]
-    fn nearest<L: Packet>(&self, p: Vec3<L>, t: L, active: L::Mask, c: &Candidates) -> (L, L, u32) {
+    fn nearest<L: Packet>(&self, p: Vec3<L>, t: L, active: L::Mask, c: &mut Candidates) -> (L, L, u32) {
+        if self.culling == Culling::Exact {
+            return self.nearest_exact(p, t, active, c);
+        }
         let bounded = self.bounded;
-        let mut best = L::of(f64::INFINITY);
-        let mut id = L::of(-1.0);
-        let mut evaluated = 0;
+        let mut near = Nearest::<L>::new();
         let (inf, ninf) = (L::of(f64::INFINITY), L::of(f64::NEG_INFINITY));
         let behind = if bounded { L::select(active, t, inf).min_lane() } else { f64::NEG_INFINITY };
         let mut reach = f64::INFINITY;
-        for cand in &c.list {
+        for (slot, cand) in c.list.iter().enumerate() {
             if cand.span.enter > reach {
                 break;
             }
             if cand.span.leave < behind {
                 continue;
             }
-            let d = self.objects[cand.object as usize].distance(p);
-            let nearer = d.lt(best);
-            best = L::select(nearer, d, best);
-            id = L::select(nearer, L::of(cand.object as f64), id);
-            evaluated += 1;
+            near.offer(cand.object, slot, self.objects[cand.object as usize].distance(p));
             if bounded {
-                reach = L::select(active, t + best, ninf).max_lane();
+                reach = L::select(active, t + near.best, ninf).max_lane();
             }
         }
-        (best, id, evaluated)
+        (near.best, near.id, near.evaluated)
+    }
+
+    /// [`nearest`](Self::nearest) with exact culling: the same distance and
+    /// id as evaluating every object, from the objects that may be nearer.
+    ///
+    /// An object is skipped only where, on every active lane, a lower bound
+    /// of its distance exceeds the nearest distance found so far plus the
+    /// rounding slack, so that it could not have changed the minimum. The
+    /// bounds, cheapest first:
+    /// - outside its span, a ray is more than the culling margin from an
+    ///   object's bound, and so is every ray from every object that is not a
+    ///   candidate;
+    /// - an SDF changes no faster than the point moves, so a distance `d`
+    ///   seen at `t₀` bounds the distance at `t` by `d − (t − t₀)` (not for
+    ///   the Mandelbulb, whose estimator has no such guarantee);
+    /// - outside its bound, every shape's distance is at least the distance
+    ///   to the bound (the SDFs are exact, and the Mandelbulb's bound is
+    ///   where it returns the distance to its ball).
+    ///
+    /// Where a lane's distance is beyond the margin, the objects that are not
+    /// candidates are searched too, through the hierarchy.
+    #[inline(always)]
+    fn nearest_exact<L: Packet>(&self, p: Vec3<L>, t: L, active: L::Mask, c: &mut Candidates) -> (L, L, u32) {
+        let (inf, ninf) = (L::of(f64::INFINITY), L::of(f64::NEG_INFINITY));
+        let first = L::select(active, t, inf).min_lane();
+        let last = L::select(active, t, ninf).max_lane();
+        let slack = L::of(self.slack);
+        // Every lane is at least this far from the bounds of the objects
+        // that are not candidates, and from those it is outside the span of.
+        let beyond = self.cull.expect("exact culling has a margin") - self.slack;
+        c.step += 1;
+        let step = c.step;
+        let mut near = Nearest::<L>::new();
+        // Evaluates `object`, candidate `slot`, and keeps in its record what
+        // that tells about the next steps.
+        let evaluate = inlined(
+            #[inline(always)]
+            |object: u32, slot: usize, near: &mut Nearest<L>, record: &mut Record| {
+                let inst = &self.objects[object as usize];
+                let d = inst.distance(p);
+                near.offer(object, slot, d);
+                record.step = step;
+                if !matches!(inst.shape, Shape::Mandelbulb(_)) {
+                    let bound = d + t;
+                    bound.store(&mut record.lanes);
+                    record.least = L::select(active, bound, inf).min_lane();
+                }
+            },
+        );
+        // Keeps a lower bound of a candidate's distance found without
+        // evaluating it (it also changes no faster than the point moves).
+        let remember = inlined(
+            #[inline(always)]
+            |record: &mut Record, object: u32, bound: L| {
+                if matches!(self.objects[object as usize].shape, Shape::Mandelbulb(_)) {
+                    return;
+                }
+                let bound = bound + t;
+                bound.store(&mut record.lanes);
+                record.least = L::select(active, bound, inf).min_lane();
+            },
+        );
+        // The nearest candidates of the last step first (the nearest of at
+        // most two lanes): the distance found is then small from the start,
+        // and most candidates are skipped by one scalar comparison.
+        let leads = L::load(&c.leads);
+        let mut todo = active & leads.ge(L::of(0.0));
+        for _ in 0..2 {
+            let Some(lane) = (0..L::LANES).find(|&i| L::mask_lane(todo, i)) else { break };
+            let slot = leads.lane(lane);
+            let slot = slot as usize;
+            evaluate(c.list[slot].object, slot, &mut near, &mut c.records[slot]);
+            c.least[slot] = c.records[slot].least;
+            todo = todo & !(leads.ge(L::of(slot as f64)) & leads.le(L::of(slot as f64)));
+        }
+        // The largest distance of an active lane so far.
+        let mut worst = L::select(active, near.best, ninf).max_lane();
+        // A first pass over the least bounds alone, 64 at a time, against
+        // the distance after the leads (which only falls from there).
+        let limit = last + worst + self.slack;
+        for base in (0..c.least.len()).step_by(64) {
+            let chunk = &c.least[base..c.least.len().min(base + 64)];
+            let mut bits = 0u64;
+            for (i, &least) in chunk.iter().enumerate() {
+                bits |= ((least <= limit) as u64) << i;
+            }
+            while bits != 0 {
+                let slot = base + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                let (cand, record) = (c.list[slot], &c.records[slot]);
+                if record.step == step {
+                    continue;
+                }
+                if record.least - last > worst + self.slack {
+                    continue;
+                }
+                if worst <= beyond && (cand.span.enter > last || cand.span.leave < first) {
+                    continue;
+                }
+                let lipschitz = L::load(&record.lanes) - t;
+                if !(active & lipschitz.le(near.best + slack)).any() {
+                    continue;
+                }
+                if let Some(bound) = self.bound_distance(cand.object, p)
+                    && !(active & bound.le(near.best.max(L::of(0.0)))).any()
+                {
+                    remember(&mut c.records[slot], cand.object, bound);
+                    c.least[slot] = c.records[slot].least;
+                    continue;
+                }
+                evaluate(cand.object, slot, &mut near, &mut c.records[slot]);
+                c.least[slot] = c.records[slot].least;
+                worst = L::select(active, near.best, ninf).max_lane();
+            }
+        }
+        // The objects that are not candidates are farther than `beyond`, and
+        // than what the last search through the hierarchy left.
+        let rest = (L::load(&c.rest) - t).max(L::of(beyond));
+        if (active & rest.le(near.best + slack)).any() {
+            // Search: evaluate what may be nearer, and make a candidate of
+            // every object within PROMOTE times the distance so far, so that
+            // the next steps bound it by its own record instead of searching
+            // again.
+            let cell = std::cell::Cell::new(near);
+            let wide = inlined(
+                #[inline(always)]
+                || cell.get().best.max(L::of(0.0)) * L::of(PROMOTE),
+            );
+            let mut offer = inlined(
+                #[inline(always)]
+                |object: u32| {
+                    if c.is_candidate(object) || !self.may_be_nearer(object, p, wide(), active) {
+                        return;
+                    }
+                    let slot = c.promote(object, Record::UNSEEN);
+                    let mut near = cell.get();
+                    let mut record = Record::UNSEEN;
+                    match self.bound_distance(object, p) {
+                        Some(bound) if !(active & bound.le(near.best.max(L::of(0.0)))).any() => {
+                            remember(&mut record, object, bound)
+                        }
+                        _ => {
+                            evaluate(object, slot, &mut near, &mut record);
+                            cell.set(near);
+                        }
+                    }
+                    c.records[slot] = record;
+                    c.least[slot] = record.least;
+                },
+            );
+            for &object in &self.unbounded {
+                offer(object);
+            }
+            self.bvh.visit(
+                #[inline(always)]
+                |b| box_may_be_nearer(b, p, wide(), self.slack, active),
+                offer,
+            );
+            // What was not made a candidate was farther than PROMOTE times
+            // a distance no smaller than the final one.
+            (wide() + t).store(&mut c.rest);
+            near = cell.get();
+        }
+        near.slot.store(&mut c.leads);
+        (near.best, near.id, near.evaluated)
+    }
+
+    /// A lower bound of the distance to `object` at `p`, less the slack,
+    /// from its bound: the distance to its ball (for the Mandelbulb only
+    /// outside the ball; planes: none).
+    #[inline(always)]
+    fn bound_distance<L: Packet>(&self, object: u32, p: Vec3<L>) -> Option<L> {
+        match self.bounds[object as usize] {
+            Bound::Ball { center, radius } => Some((p - Vec3::of(center)).length() - L::of(radius + self.slack)),
+            Bound::HalfSpace { .. } => None,
+        }
+    }
+
+    /// Whether `object` may be nearer than `best` to some active lane at `p`
+    /// (for planes: always).
+    #[inline(always)]
+    fn may_be_nearer<L: Packet>(&self, object: u32, p: Vec3<L>, best: L, active: L::Mask) -> bool {
+        match self.bounds[object as usize] {
+            Bound::Ball { center, radius } => {
+                // No square root: |p − c| ≤ R + slack + max(best, 0).
+                let r = best.max(L::of(0.0)) + L::of(radius + self.slack);
+                (active & (p - Vec3::of(center)).length_squared().le(r * r)).any()
+            }
+            Bound::HalfSpace { .. } => true,
+        }
     }
 
     /// Sphere tracing for the active lanes; `px.steps` counts each lane's
@@ -617,6 +962,16 @@ impl<'a> PacketTracer<'a> {
     }
 }
 
+/// The culling margin of exact culling beyond the slack: objects that no
+/// ray of a packet passes within this of are not its candidates, and
+/// lanes farther than this from everything go to the hierarchy. Twice the
+/// mean bounding radius: on bench96 (1000x500, f32) a margin of 0.5 took
+/// 0.92 s, 2 and 5 took 0.77–0.82 s (mean radius there: about 1.6).
+fn exact_reach(scene: &Scene) -> f64 {
+    let radii: Vec<f64> = scene.objects.iter().filter_map(|o| o.shape.bounding_radius()).collect();
+    if radii.is_empty() { 1.0 } else { 2.0 * radii.iter().sum::<f64>() / radii.len() as f64 }
+}
+
 /// Slack added to every bound so that rounding in the bound test (in the
 /// packet's precision) never culls an object a ray reaches: a few hit
 /// epsilons (rays start 10 of them off a surface) plus 1e-4 of the scene's
@@ -764,7 +1119,8 @@ mod tests {
         let scene = Scene::load(&path).unwrap();
         // 37 columns: packets of every width end in a partial packet.
         let settings = Settings { width: 37, height: 21, spp: 3, ..scene.settings.clone() };
-        let job = |precision| Job { scene: &scene, settings: &settings, precision, culling: false, progress: &|_| {} };
+        let job =
+            |precision| Job { scene: &scene, settings: &settings, precision, culling: Culling::Off, progress: &|_| {} };
         let (base64, base_counts) = Baseline.render(&job(Precision::F64));
         let mut f32_images = Vec::new();
         for name in ["portable", "avx2", "avx512"] {

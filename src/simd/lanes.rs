@@ -69,6 +69,10 @@ pub trait Packet: Real {
     fn min_lane(self) -> f64;
     /// The largest lane (−∞ for none larger).
     fn max_lane(self) -> f64;
+    /// The lanes as f64, into the first `LANES` places of `out`.
+    fn store(self, out: &mut [f64]);
+    /// The first `LANES` places of `from`, rounded to the lane type.
+    fn load(from: &[f64]) -> Self;
 }
 
 macro_rules! lanes_impl {
@@ -233,6 +237,17 @@ macro_rules! lanes_impl {
             #[inline(always)]
             fn lane(self, i: usize) -> f64 {
                 self.0[i] as f64
+            }
+            #[inline(always)]
+            fn store(self, out: &mut [f64]) {
+                for (o, x) in out[..N].iter_mut().zip(self.0) {
+                    *o = x as f64;
+                }
+            }
+            #[inline(always)]
+            fn load(from: &[f64]) -> Self {
+                let from = &from[..N];
+                Lanes(lanewise(|i| from[i] as $t))
             }
             #[inline(always)]
             fn mask_lane(m: Self::Mask, i: usize) -> bool {
