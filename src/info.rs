@@ -1,5 +1,6 @@
 //! `sphere info`: what a scene contains, in words.
 
+use crate::instance::Instance;
 use crate::scene::Scene;
 use crate::sdf::KINDS;
 use crate::settings::Shadows;
@@ -66,6 +67,7 @@ pub fn describe(scene: &Scene) -> String {
         features.push(format!("supersampling {0}x{0}", s.spp));
     }
     let _ = writeln!(out, "features: {}", features.join(", "));
+    specialization(scene, &counts, &mut out);
     let _ = writeln!(
         out,
         "render: {}x{}, spp {}x{}, falloff {}, rotation convention {}, epsilon {}, max distance {}, max steps {}",
@@ -80,6 +82,51 @@ pub fn describe(scene: &Scene) -> String {
         s.max_steps
     );
     out
+}
+
+/// What the `simd` engine leaves out for this scene, decided once before
+/// the pixel loop (each line says what the engine does; nothing is listed
+/// that it does not do).
+fn specialization(scene: &Scene, counts: &[usize], out: &mut String) {
+    let s = &scene.settings;
+    let _ = writeln!(out, "specialization (simd engine):");
+    let present: Vec<&str> = KINDS.iter().zip(counts).filter(|(_, n)| **n > 0).map(|(k, _)| *k).collect();
+    let _ = writeln!(
+        out,
+        "  shape kinds evaluated: {} (each object dispatches to its own kind; the others never run)",
+        if present.is_empty() { "none".to_string() } else { present.join(", ") }
+    );
+    let identity = scene
+        .objects
+        .iter()
+        .filter(|o| Instance::skipping_identity(o.shape.clone(), o, s.rotation_convention).to_local.is_none())
+        .count();
+    let _ = writeln!(out, "  rotation skipped (identity): {identity} of {} objects", scene.objects.len());
+    let reflective = scene.objects.iter().filter(|o| o.material.reflection > 0.0).count();
+    let _ = writeln!(
+        out,
+        "  reflection rays: {}",
+        if reflective == 0 || s.max_depth == 0 {
+            "none (no material reflects, or max depth 0)".to_string()
+        } else {
+            format!("only from the {reflective} reflective objects, up to depth {}", s.max_depth)
+        }
+    );
+    let _ = writeln!(
+        out,
+        "  shadow rays: {}",
+        match (s.shadows, scene.lights.is_empty()) {
+            (Shadows::None, _) => "none (shadows off)",
+            (_, true) => "none (no lights)",
+            _ => "only toward lights in front of the surface (n·l > 0)",
+        }
+    );
+    let bounded = scene.objects.len() - counts[1];
+    let _ = writeln!(
+        out,
+        "  culling (default exact): {bounded} bounding balls in a hierarchy, {} half-spaces (planes)",
+        counts[1]
+    );
 }
 
 fn v(p: DVec3) -> String {

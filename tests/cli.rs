@@ -95,7 +95,29 @@ fn info_describes_the_scene() {
     let out = sphere(&["info", "tiny.json"], dir.path());
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    for key in ["objects: 2", "sphere: 1", "plane: 1", "lights: 1", "hard shadows", "bounds"] {
+    for key in [
+        "objects: 2",
+        "sphere: 1",
+        "plane: 1",
+        "lights: 1",
+        "hard shadows",
+        "bounds",
+        "shape kinds evaluated: sphere, plane (",
+        "rotation skipped (identity): 2 of 2 objects",
+        "reflection rays: none",
+        "shadow rays: only toward lights in front",
+        "culling (default exact): 1 bounding balls in a hierarchy, 1 half-spaces",
+    ] {
+        assert!(text.contains(key), "{key:?} missing in {text}");
+    }
+    // A rotated, reflective object changes what is left out.
+    let rotated = SCENE.replace(
+        r#""params": {"radius": 1}}"#,
+        r#""params": {"radius": 1}, "rotation": [0, 30, 0], "reflection": 0.5}"#,
+    );
+    write(dir.path(), "rotated.json", &rotated);
+    let text = String::from_utf8_lossy(&sphere(&["info", "rotated.json"], dir.path()).stdout).into_owned();
+    for key in ["rotation skipped (identity): 1 of 2 objects", "reflection rays: only from the 1 reflective objects"] {
         assert!(text.contains(key), "{key:?} missing in {text}");
     }
 }
