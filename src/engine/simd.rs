@@ -275,6 +275,9 @@ struct Rays<L: Packet> {
 struct Candidate {
     span: Span,
     object: u32,
+    /// Whether its SDF changes no faster than the point moves (all but the
+    /// Mandelbulb's estimator): exact culling then keeps a record of it.
+    lipschitz: bool,
 }
 
 /// The objects a packet of rays evaluates, by `span.enter`: scratch space
@@ -315,6 +318,15 @@ struct Record {
 
 impl Record {
     const UNSEEN: Record = Record { lanes: [f64::NEG_INFINITY; MAX_LANES], least: f64::NEG_INFINITY, step: 0 };
+
+    /// Keeps `bound`, a lower bound of the distance of lanes at `t` (of a
+    /// 1-Lipschitz SDF).
+    #[inline(always)]
+    fn keep<L: Packet>(&mut self, bound: L, t: L, active: L::Mask) {
+        let bound = bound + t;
+        bound.store(&mut self.lanes);
+        self.least = L::select(active, bound, L::of(f64::INFINITY)).min_lane();
+    }
 }
 
 /// How much farther than the nearest distance the search through the
@@ -350,9 +362,9 @@ impl Candidates {
 
     /// Makes `object` a candidate for the rest of the march; returns its
     /// index in `list`.
-    fn promote(&mut self, object: u32, record: Record) -> usize {
-        self.stamp[object as usize] = self.march;
-        self.list.push(Candidate { span: Span::ALWAYS, object });
+    fn promote(&mut self, cand: Candidate, record: Record) -> usize {
+        self.stamp[cand.object as usize] = self.march;
+        self.list.push(cand);
         self.records.push(record);
         self.least.push(record.least);
         self.list.len() - 1
@@ -380,6 +392,11 @@ pub(crate) struct PacketTracer<'a> {
     /// identity, and their bounds.
     objects: Vec<Instance<Shape>>,
     bounds: Vec<Bound>,
+    /// Per object, whether its SDF is 1-Lipschitz (see [`Candidate`]).
+    lipschitz: Vec<bool>,
+    /// Per object, its SDF at its position (+∞ where that bounds nothing:
+    /// the Mandelbulb, planes): see [`PacketTracer::upper_distance`].
+    centre_distance: Vec<f64>,
     /// The objects with a ball bound, in a hierarchy of boxes; the others
     /// (planes: half-spaces) are tested one by one.
     bvh: Bvh,
@@ -428,6 +445,14 @@ impl<'a> PacketTracer<'a> {
             bounded: culling == Culling::Bounded && !matches!(settings.shadows, Shadows::Soft { .. }),
             settings,
             bounds,
+            lipschitz: objects.iter().map(|o| !matches!(o.shape, Shape::Mandelbulb(_))).collect(),
+            centre_distance: objects
+                .iter()
+                .map(|o| match o.shape {
+                    Shape::Mandelbulb(_) | Shape::Plane(_) => f64::INFINITY,
+                    _ => o.distance(Vec3::<f64>::of(o.position)),
+                })
+                .collect(),
             bvh: Bvh::build(&balls),
             unbounded,
             objects,
@@ -445,7 +470,21 @@ impl<'a> PacketTracer<'a> {
             // Exact steps evaluate whatever may be nearer, candidate or
             // not: no reach or special case is needed.
             self.fill(rays, self.cull, c);
-            return c.start(self.objects.len());
+            c.start(self.objects.len());
+            // Each record starts from the distance of the rays' origins to
+            // the candidate's ball, so that a candidate far along the rays
+            // is skipped by its least bound until the rays come near.
+            for (cand, record) in c.list.iter().zip(c.records.iter_mut()) {
+                if cand.lipschitz
+                    && let Some(bound) = self.bound_distance(cand.object, rays.o)
+                {
+                    record.keep(bound, L::of(0.0), rays.active);
+                }
+            }
+            for (least, record) in c.least.iter_mut().zip(&c.records) {
+                *least = record.least;
+            }
+            return;
         }
         let cull = self.cull.map(|margin| margin + reach);
         self.fill(rays, cull, c);
@@ -465,15 +504,17 @@ impl<'a> PacketTracer<'a> {
     fn fill<L: Packet>(&self, rays: &Rays<L>, cull: Option<f64>, c: &mut Candidates) {
         c.list.clear();
         match cull {
-            None => {
-                c.list.extend((0..self.objects.len() as u32).map(|object| Candidate { span: Span::ALWAYS, object }))
-            }
+            None => c.list.extend((0..self.objects.len() as u32).map(|object| Candidate {
+                span: Span::ALWAYS,
+                object,
+                lipschitz: self.lipschitz[object as usize],
+            })),
             Some(margin) => {
                 let mut consider = inlined(
                     #[inline(always)]
                     |object: u32| {
                         if let Some(span) = self.bounds[object as usize].span(rays, margin) {
-                            c.list.push(Candidate { span, object });
+                            c.list.push(Candidate { span, object, lipschitz: self.lipschitz[object as usize] });
                         }
                     },
                 );
@@ -573,135 +614,120 @@ impl<'a> PacketTracer<'a> {
         c.step += 1;
         let step = c.step;
         let mut near = Nearest::<L>::new();
-        // Evaluates `object`, candidate `slot`, and keeps in its record what
-        // that tells about the next steps.
-        let evaluate = inlined(
-            #[inline(always)]
-            |object: u32, slot: usize, near: &mut Nearest<L>, record: &mut Record| {
-                let inst = &self.objects[object as usize];
-                let d = inst.distance(p);
-                near.offer(object, slot, d);
-                record.step = step;
-                if !matches!(inst.shape, Shape::Mandelbulb(_)) {
-                    let bound = d + t;
-                    bound.store(&mut record.lanes);
-                    record.least = L::select(active, bound, inf).min_lane();
-                }
-            },
-        );
-        // Keeps a lower bound of a candidate's distance found without
-        // evaluating it (it also changes no faster than the point moves).
-        let remember = inlined(
-            #[inline(always)]
-            |record: &mut Record, object: u32, bound: L| {
-                if matches!(self.objects[object as usize].shape, Shape::Mandelbulb(_)) {
-                    return;
-                }
-                let bound = bound + t;
-                bound.store(&mut record.lanes);
-                record.least = L::select(active, bound, inf).min_lane();
-            },
-        );
-        // The nearest candidates of the last step first (the nearest of at
-        // most two lanes): the distance found is then small from the start,
-        // and most candidates are skipped by one scalar comparison.
+        // The nearest candidates of the last step come first (the nearest of
+        // at most two lanes): the distance found is then small from the
+        // start, and most candidates are skipped by one scalar comparison.
         let leads = L::load(&c.leads);
+        let mut lead = [usize::MAX; 2];
         let mut todo = active & leads.ge(L::of(0.0));
-        for _ in 0..2 {
+        for slot in &mut lead {
             let Some(lane) = (0..L::LANES).find(|&i| L::mask_lane(todo, i)) else { break };
-            let slot = leads.lane(lane);
-            let slot = slot as usize;
-            evaluate(c.list[slot].object, slot, &mut near, &mut c.records[slot]);
-            c.least[slot] = c.records[slot].least;
-            todo = todo & !(leads.ge(L::of(slot as f64)) & leads.le(L::of(slot as f64)));
+            *slot = leads.lane(lane) as usize;
+            let at = L::of(*slot as f64);
+            todo = todo & !(leads.ge(at) & leads.le(at));
         }
+        let mut leading = lead.into_iter().filter(|&slot| slot != usize::MAX);
+        // Then every candidate, with a first pass over the least bounds
+        // alone, 64 at a time; then, if the objects that are not candidates
+        // may be nearer, a search through the hierarchy makes candidates of
+        // them, and the pass goes on over those. One loop with one place
+        // that evaluates: the SDFs are inlined there, once per kernel.
+        let mut base = 0;
+        let mut bits = 0u64;
+        let mut searched = false;
         // The largest distance of an active lane so far.
-        let mut worst = L::select(active, near.best, ninf).max_lane();
-        // A first pass over the least bounds alone, 64 at a time, against
-        // the distance after the leads (which only falls from there).
-        let limit = last + worst + self.slack;
-        for base in (0..c.least.len()).step_by(64) {
-            let chunk = &c.least[base..c.least.len().min(base + 64)];
-            let mut bits = 0u64;
-            for (i, &least) in chunk.iter().enumerate() {
-                bits |= ((least <= limit) as u64) << i;
-            }
-            while bits != 0 {
-                let slot = base + bits.trailing_zeros() as usize;
+        let mut worst = f64::INFINITY;
+        loop {
+            let slot = if let Some(slot) = leading.next() {
+                slot
+            } else if bits != 0 {
+                let slot = base - 64 + bits.trailing_zeros() as usize;
                 bits &= bits - 1;
-                let (cand, record) = (c.list[slot], &c.records[slot]);
-                if record.step == step {
-                    continue;
+                slot
+            } else if base < c.least.len() {
+                let limit = last + worst + self.slack;
+                let chunk = &c.least[base..c.least.len().min(base + 64)];
+                for (i, &least) in chunk.iter().enumerate() {
+                    bits |= ((least <= limit) as u64) << i;
                 }
-                if record.least - last > worst + self.slack {
-                    continue;
+                base += 64;
+                continue;
+            } else if !searched {
+                // The objects that are not candidates are farther than
+                // `beyond`, and than what the last search left.
+                let rest = (L::load(&c.rest) - t).max(L::of(beyond));
+                if !(active & rest.le(near.best + slack)).any() {
+                    break;
                 }
-                if worst <= beyond && (cand.span.enter > last || cand.span.leave < first) {
-                    continue;
+                searched = true;
+                // Every object within PROMOTE times the distance so far
+                // becomes a candidate, so that the next steps bound it by
+                // its own record instead of searching again.
+                // The distance falls as objects are promoted (by an upper
+                // bound of theirs), and so does the reach of the search.
+                let upper = std::cell::Cell::new(near.best);
+                let wide = inlined(
+                    #[inline(always)]
+                    || upper.get().max(L::of(0.0)) * L::of(PROMOTE),
+                );
+                base = c.list.len();
+                let mut offer = inlined(
+                    #[inline(always)]
+                    |object: u32| {
+                        if !c.is_candidate(object) && self.may_be_nearer(object, p, wide(), active) {
+                            let lipschitz = self.lipschitz[object as usize];
+                            c.promote(Candidate { span: Span::ALWAYS, object, lipschitz }, Record::UNSEEN);
+                            upper.set(upper.get().min(self.upper_distance(object, p)));
+                        }
+                    },
+                );
+                for &object in &self.unbounded {
+                    offer(object);
                 }
-                let lipschitz = L::load(&record.lanes) - t;
-                if !(active & lipschitz.le(near.best + slack)).any() {
-                    continue;
+                self.bvh.visit(
+                    #[inline(always)]
+                    |b| box_may_be_nearer(b, p, wide(), self.slack, active),
+                    offer,
+                );
+                // What was not made a candidate is farther than `wide`.
+                (wide() + t).store(&mut c.rest);
+                continue;
+            } else {
+                break;
+            };
+            let (cand, record) = (c.list[slot], &c.records[slot]);
+            if record.step == step {
+                continue;
+            }
+            if record.least - last > worst + self.slack {
+                continue;
+            }
+            if worst <= beyond && (cand.span.enter > last || cand.span.leave < first) {
+                continue;
+            }
+            let lipschitz = L::load(&record.lanes) - t;
+            if !(active & lipschitz.le(near.best + slack)).any() {
+                continue;
+            }
+            let record = &mut c.records[slot];
+            if let Some(bound) = self.bound_distance(cand.object, p)
+                && !(active & bound.le(near.best.max(L::of(0.0)))).any()
+            {
+                // A lower bound found without evaluating: it also changes
+                // no faster than the point moves.
+                if cand.lipschitz {
+                    record.keep(bound, t, active);
                 }
-                if let Some(bound) = self.bound_distance(cand.object, p)
-                    && !(active & bound.le(near.best.max(L::of(0.0)))).any()
-                {
-                    remember(&mut c.records[slot], cand.object, bound);
-                    c.least[slot] = c.records[slot].least;
-                    continue;
+            } else {
+                let d = self.objects[cand.object as usize].distance(p);
+                near.offer(cand.object, slot, d);
+                record.step = step;
+                if cand.lipschitz {
+                    record.keep(d, t, active);
                 }
-                evaluate(cand.object, slot, &mut near, &mut c.records[slot]);
-                c.least[slot] = c.records[slot].least;
                 worst = L::select(active, near.best, ninf).max_lane();
             }
-        }
-        // The objects that are not candidates are farther than `beyond`, and
-        // than what the last search through the hierarchy left.
-        let rest = (L::load(&c.rest) - t).max(L::of(beyond));
-        if (active & rest.le(near.best + slack)).any() {
-            // Search: evaluate what may be nearer, and make a candidate of
-            // every object within PROMOTE times the distance so far, so that
-            // the next steps bound it by its own record instead of searching
-            // again.
-            let cell = std::cell::Cell::new(near);
-            let wide = inlined(
-                #[inline(always)]
-                || cell.get().best.max(L::of(0.0)) * L::of(PROMOTE),
-            );
-            let mut offer = inlined(
-                #[inline(always)]
-                |object: u32| {
-                    if c.is_candidate(object) || !self.may_be_nearer(object, p, wide(), active) {
-                        return;
-                    }
-                    let slot = c.promote(object, Record::UNSEEN);
-                    let mut near = cell.get();
-                    let mut record = Record::UNSEEN;
-                    match self.bound_distance(object, p) {
-                        Some(bound) if !(active & bound.le(near.best.max(L::of(0.0)))).any() => {
-                            remember(&mut record, object, bound)
-                        }
-                        _ => {
-                            evaluate(object, slot, &mut near, &mut record);
-                            cell.set(near);
-                        }
-                    }
-                    c.records[slot] = record;
-                    c.least[slot] = record.least;
-                },
-            );
-            for &object in &self.unbounded {
-                offer(object);
-            }
-            self.bvh.visit(
-                #[inline(always)]
-                |b| box_may_be_nearer(b, p, wide(), self.slack, active),
-                offer,
-            );
-            // What was not made a candidate was farther than PROMOTE times
-            // a distance no smaller than the final one.
-            (wide() + t).store(&mut c.rest);
-            near = cell.get();
+            c.least[slot] = record.least;
         }
         near.slot.store(&mut c.leads);
         (near.best, near.id, near.evaluated)
@@ -718,8 +744,20 @@ impl<'a> PacketTracer<'a> {
         }
     }
 
-    /// Whether `object` may be nearer than `best` to some active lane at `p`
-    /// (for planes: always).
+    /// An upper bound of the distance to `object` at `p` (roughly: it is
+    /// only used to narrow a search): for a plane its distance, otherwise
+    /// the distance to its position plus the SDF there.
+    #[inline(always)]
+    fn upper_distance<L: Packet>(&self, object: u32, p: Vec3<L>) -> L {
+        match self.bounds[object as usize] {
+            Bound::Ball { center, .. } => {
+                (p - Vec3::of(center)).length() + L::of(self.centre_distance[object as usize])
+            }
+            Bound::HalfSpace { normal, offset } => p.dot(Vec3::of(normal)) - L::of(offset),
+        }
+    }
+
+    /// Whether `object` may be nearer than `best` to some active lane at `p`.
     #[inline(always)]
     fn may_be_nearer<L: Packet>(&self, object: u32, p: Vec3<L>, best: L, active: L::Mask) -> bool {
         match self.bounds[object as usize] {
@@ -728,7 +766,11 @@ impl<'a> PacketTracer<'a> {
                 let r = best.max(L::of(0.0)) + L::of(radius + self.slack);
                 (active & (p - Vec3::of(center)).length_squared().le(r * r)).any()
             }
-            Bound::HalfSpace { .. } => true,
+            Bound::HalfSpace { normal, offset } => {
+                // The plane's own distance, less the slack.
+                let above = p.dot(Vec3::of(normal)) - L::of(offset + self.slack);
+                (active & above.le(best.max(L::of(0.0)))).any()
+            }
         }
     }
 
