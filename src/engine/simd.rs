@@ -72,6 +72,10 @@ enum Bound {
 }
 
 impl Bound {
+    fn is_plane(&self) -> bool {
+        matches!(self, Bound::HalfSpace { .. })
+    }
+
     fn of(inst: &Instance<Shape>) -> Bound {
         match (&inst.shape, inst.shape.bounding_radius()) {
             (Shape::Plane(plane), _) => {
@@ -289,8 +293,8 @@ struct Candidates {
     /// For exact culling, one per candidate (see
     /// [`PacketTracer::nearest_exact`]).
     records: Vec<Record>,
-    /// `records[i].least`, side by side, for a quick first pass.
-    least: Vec<f64>,
+    /// `records[i].line`, side by side, for a quick first pass.
+    lines: Vec<Line>,
     /// `stamp[object] == march` for the candidates of the current march.
     stamp: Vec<u32>,
     march: u32,
@@ -304,28 +308,69 @@ struct Candidates {
     step: u32,
 }
 
-/// What exact culling knows of a candidate during a march.
+/// What exact culling knows of a candidate during a march: per lane, a
+/// line in t below its distance for the rest of the march,
+/// `distance(t) ≥ base + slope · t`. Three kinds of line:
+/// - after an evaluation, `d − (t − t₀)`: an SDF changes no faster than the
+///   point moves;
+/// - for a plane, its distance itself (affine along a ray);
+/// - from a ball, the tangent of the ball's distance at t₀: along a line
+///   that distance is convex in t, so the tangent stays below it, and for
+///   an object the ray moves past it does not fall at all.
 #[derive(Clone, Copy)]
 struct Record {
-    /// Per lane, a lower bound of the distance plus the lane's t, from the
-    /// last evaluation (−∞ before the first).
-    lanes: [f64; MAX_LANES],
-    /// The least of `lanes` over the lanes active then.
-    least: f64,
+    base: [f64; MAX_LANES],
+    slope: [f64; MAX_LANES],
+    /// One line below every active lane's, for the scalar first pass.
+    line: Line,
     /// The step it was last evaluated at.
     step: u32,
 }
 
-impl Record {
-    const UNSEEN: Record = Record { lanes: [f64::NEG_INFINITY; MAX_LANES], least: f64::NEG_INFINITY, step: 0 };
+/// A lower bound `low + slope · (t − since)` of the distance on every lane
+/// (t ≥ `since`, the least t of the lanes when it was made).
+#[derive(Clone, Copy)]
+struct Line {
+    low: f64,
+    slope: f64,
+    since: f64,
+}
 
-    /// Keeps `bound`, a lower bound of the distance of lanes at `t` (of a
-    /// 1-Lipschitz SDF).
+impl Line {
+    /// The bound for lanes with t between `first` and `last`.
     #[inline(always)]
-    fn keep<L: Packet>(&mut self, bound: L, t: L, active: L::Mask) {
-        let bound = bound + t;
-        bound.store(&mut self.lanes);
-        self.least = L::select(active, bound, L::of(f64::INFINITY)).min_lane();
+    fn least(self, first: f64, last: f64) -> f64 {
+        self.low + (self.slope * (first - self.since)).min(self.slope * (last - self.since))
+    }
+}
+
+impl Record {
+    const UNSEEN: Record = Record {
+        base: [f64::NEG_INFINITY; MAX_LANES],
+        slope: [0.0; MAX_LANES],
+        line: Line { low: f64::NEG_INFINITY, slope: 0.0, since: 0.0 },
+        step: 0,
+    };
+
+    /// Keeps the line through `bound` at `t` with `slope`, per lane (a lower
+    /// bound of the distance from `t` on).
+    #[inline(always)]
+    fn keep<L: Packet>(&mut self, bound: L, slope: L, t: L, active: L::Mask) {
+        let inf = L::of(f64::INFINITY);
+        (bound - slope * t).store(&mut self.base);
+        slope.store(&mut self.slope);
+        let since = L::select(active, t, inf).min_lane();
+        self.line = Line {
+            low: L::select(active, bound + slope * (L::of(since) - t), inf).min_lane(),
+            slope: L::select(active, slope, inf).min_lane(),
+            since,
+        };
+    }
+
+    /// The lower bound of the distance of lanes at `t`.
+    #[inline(always)]
+    fn at<L: Packet>(&self, t: L) -> L {
+        L::load(&self.base) + L::load(&self.slope) * t
     }
 }
 
@@ -344,8 +389,8 @@ impl Candidates {
     fn start(&mut self, objects: usize) {
         self.records.clear();
         self.records.resize(self.list.len(), Record::UNSEEN);
-        self.least.clear();
-        self.least.resize(self.list.len(), f64::NEG_INFINITY);
+        self.lines.clear();
+        self.lines.resize(self.list.len(), Record::UNSEEN.line);
         if self.stamp.len() != objects || self.march == u32::MAX {
             self.stamp.clear();
             self.stamp.resize(objects, 0);
@@ -366,7 +411,7 @@ impl Candidates {
         self.stamp[cand.object as usize] = self.march;
         self.list.push(cand);
         self.records.push(record);
-        self.least.push(record.least);
+        self.lines.push(record.line);
         self.list.len() - 1
     }
 
@@ -471,18 +516,16 @@ impl<'a> PacketTracer<'a> {
             // not: no reach or special case is needed.
             self.fill(rays, self.cull, c);
             c.start(self.objects.len());
-            // Each record starts from the distance of the rays' origins to
-            // the candidate's ball, so that a candidate far along the rays
-            // is skipped by its least bound until the rays come near.
-            for (cand, record) in c.list.iter().zip(c.records.iter_mut()) {
-                if cand.lipschitz
-                    && let Some(bound) = self.bound_distance(cand.object, rays.o)
-                {
-                    record.keep(bound, L::of(0.0), rays.active);
+            // Each record starts from the candidate's bound at the rays'
+            // origins, so that a candidate far along the rays is skipped by
+            // its line until the rays come near.
+            let zero = L::of(0.0);
+            for ((cand, record), line) in c.list.iter().zip(c.records.iter_mut()).zip(c.lines.iter_mut()) {
+                if cand.lipschitz {
+                    let (bound, slope) = self.bound_line(cand.object, rays.o, rays.d);
+                    record.keep(bound, slope, zero, rays.active);
+                    *line = record.line;
                 }
-            }
-            for (least, record) in c.least.iter_mut().zip(&c.records) {
-                *least = record.least;
             }
             return;
         }
@@ -559,9 +602,9 @@ impl<'a> PacketTracer<'a> {
     /// (measured: 0.14% of the soft_shadows scene's pixels then moved by more
     /// than 1/255, in its penumbrae).
     #[inline(always)]
-    fn nearest<L: Packet>(&self, p: Vec3<L>, t: L, active: L::Mask, c: &mut Candidates) -> (L, L, u32) {
+    fn nearest<L: Packet>(&self, p: Vec3<L>, dir: Vec3<L>, t: L, active: L::Mask, c: &mut Candidates) -> (L, L, u32) {
         if self.culling == Culling::Exact {
-            return self.nearest_exact(p, t, active, c);
+            return self.nearest_exact(p, dir, t, active, c);
         }
         let bounded = self.bounded;
         let mut near = Nearest::<L>::new();
@@ -603,7 +646,14 @@ impl<'a> PacketTracer<'a> {
     /// Where a lane's distance is beyond the margin, the objects that are not
     /// candidates are searched too, through the hierarchy.
     #[inline(always)]
-    fn nearest_exact<L: Packet>(&self, p: Vec3<L>, t: L, active: L::Mask, c: &mut Candidates) -> (L, L, u32) {
+    fn nearest_exact<L: Packet>(
+        &self,
+        p: Vec3<L>,
+        dir: Vec3<L>,
+        t: L,
+        active: L::Mask,
+        c: &mut Candidates,
+    ) -> (L, L, u32) {
         let (inf, ninf) = (L::of(f64::INFINITY), L::of(f64::NEG_INFINITY));
         let first = L::select(active, t, inf).min_lane();
         let last = L::select(active, t, ninf).max_lane();
@@ -644,11 +694,11 @@ impl<'a> PacketTracer<'a> {
                 let slot = base - 64 + bits.trailing_zeros() as usize;
                 bits &= bits - 1;
                 slot
-            } else if base < c.least.len() {
-                let limit = last + worst + self.slack;
-                let chunk = &c.least[base..c.least.len().min(base + 64)];
-                for (i, &least) in chunk.iter().enumerate() {
-                    bits |= ((least <= limit) as u64) << i;
+            } else if base < c.lines.len() {
+                let limit = worst + self.slack;
+                let chunk = &c.lines[base..c.lines.len().min(base + 64)];
+                for (i, line) in chunk.iter().enumerate() {
+                    bits |= ((line.least(first, last) <= limit) as u64) << i;
                 }
                 base += 64;
                 continue;
@@ -699,48 +749,59 @@ impl<'a> PacketTracer<'a> {
             if record.step == step {
                 continue;
             }
-            if record.least - last > worst + self.slack {
+            if record.line.least(first, last) > worst + self.slack {
                 continue;
             }
             if worst <= beyond && (cand.span.enter > last || cand.span.leave < first) {
                 continue;
             }
-            let lipschitz = L::load(&record.lanes) - t;
-            if !(active & lipschitz.le(near.best + slack)).any() {
+            if !(active & record.at(t).le(near.best + slack)).any() {
                 continue;
             }
             let record = &mut c.records[slot];
-            if let Some(bound) = self.bound_distance(cand.object, p)
-                && !(active & bound.le(near.best.max(L::of(0.0)))).any()
-            {
-                // A lower bound found without evaluating: it also changes
-                // no faster than the point moves.
+            let (bound, slope) = self.bound_line(cand.object, p, dir);
+            if !(active & bound.le(near.best.max(L::of(0.0)))).any() {
+                // A lower bound found without evaluating.
                 if cand.lipschitz {
-                    record.keep(bound, t, active);
+                    record.keep(bound, slope, t, active);
                 }
             } else {
                 let d = self.objects[cand.object as usize].distance(p);
                 near.offer(cand.object, slot, d);
                 record.step = step;
                 if cand.lipschitz {
-                    record.keep(d, t, active);
+                    // A plane's distance is exactly its line.
+                    let slope = if self.bounds[cand.object as usize].is_plane() { slope } else { L::of(-1.0) };
+                    record.keep(d, slope, t, active);
                 }
                 worst = L::select(active, near.best, ninf).max_lane();
             }
-            c.least[slot] = record.least;
+            c.lines[slot] = record.line;
         }
         near.slot.store(&mut c.leads);
         (near.best, near.id, near.evaluated)
     }
 
-    /// A lower bound of the distance to `object` at `p`, less the slack,
-    /// from its bound: the distance to its ball (for the Mandelbulb only
-    /// outside the ball; planes: none).
+    /// A lower bound of the distance to `object` at `p`, and its slope
+    /// along `dir` (a unit vector), from the object's bound: for a ball, the
+    /// distance to it less the slack (for the Mandelbulb a bound only
+    /// outside the ball); for a plane, its distance less the slack, whose
+    /// slope is exact.
     #[inline(always)]
-    fn bound_distance<L: Packet>(&self, object: u32, p: Vec3<L>) -> Option<L> {
+    fn bound_line<L: Packet>(&self, object: u32, p: Vec3<L>, dir: Vec3<L>) -> (L, L) {
         match self.bounds[object as usize] {
-            Bound::Ball { center, radius } => Some((p - Vec3::of(center)).length() - L::of(radius + self.slack)),
-            Bound::HalfSpace { .. } => None,
+            Bound::Ball { center, radius } => {
+                let v = p - Vec3::of(center);
+                let len = v.length();
+                let zero = L::of(0.0);
+                // At the centre the tangent's slope is anywhere in [−1, 1].
+                let slope = L::select(len.gt(zero), v.dot(dir) / L::select(len.gt(zero), len, L::of(1.0)), L::of(-1.0));
+                (len - L::of(radius + self.slack), slope.max(L::of(-1.0)).min(L::of(1.0)))
+            }
+            Bound::HalfSpace { normal, offset } => {
+                let n = Vec3::of(normal);
+                (p.dot(n) - L::of(offset + self.slack), dir.dot(n))
+            }
         }
     }
 
@@ -800,7 +861,7 @@ impl<'a> PacketTracer<'a> {
             if !active.any() {
                 break;
             }
-            let (dist, nearest, n) = self.nearest(o + d * t, t, active, c);
+            let (dist, nearest, n) = self.nearest(o + d * t, d, t, active, c);
             px.steps += L::select(active, one, zero);
             evals += L::select(active, L::of(n as f64), zero);
             let arrived = active & dist.lt(eps);
@@ -895,7 +956,7 @@ impl<'a> PacketTracer<'a> {
             if !active.any() {
                 break;
             }
-            let (d, _, n) = self.nearest(q + l * t, t, active, c);
+            let (d, _, n) = self.nearest(q + l * t, l, t, active, c);
             px.steps += L::select(active, one, zero);
             evals += L::select(active, L::of(n as f64), zero);
             let blocked = active & d.lt(eps);
