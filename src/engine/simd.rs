@@ -405,14 +405,13 @@ impl Candidates {
         self.step = 0;
     }
 
-    /// Makes `object` a candidate for the rest of the march; returns its
-    /// index in `list`.
-    fn promote(&mut self, cand: Candidate, record: Record) -> usize {
+    /// Makes `cand` a candidate for the rest of the march, with nothing
+    /// known of it yet.
+    fn promote(&mut self, cand: Candidate) {
         self.stamp[cand.object as usize] = self.march;
         self.list.push(cand);
-        self.records.push(record);
-        self.lines.push(record.line);
-        self.list.len() - 1
+        self.records.push(Record::UNSEEN);
+        self.lines.push(Record::UNSEEN.line);
     }
 
     fn is_candidate(&self, object: u32) -> bool {
@@ -636,12 +635,13 @@ impl<'a> PacketTracer<'a> {
     /// - outside its span, a ray is more than the culling margin from an
     ///   object's bound, and so is every ray from every object that is not a
     ///   candidate;
-    /// - an SDF changes no faster than the point moves, so a distance `d`
-    ///   seen at `t₀` bounds the distance at `t` by `d − (t − t₀)` (not for
-    ///   the Mandelbulb, whose estimator has no such guarantee);
+    /// - the candidate's [`Record`]: per lane, a line in t below its
+    ///   distance (not for the Mandelbulb, whose estimator is not
+    ///   1-Lipschitz);
     /// - outside its bound, every shape's distance is at least the distance
     ///   to the bound (the SDFs are exact, and the Mandelbulb's bound is
-    ///   where it returns the distance to its ball).
+    ///   where it returns the distance to its ball); a plane's bound is its
+    ///   distance.
     ///
     /// Where a lane's distance is beyond the margin, the objects that are not
     /// candidates are searched too, through the hierarchy.
@@ -726,7 +726,7 @@ impl<'a> PacketTracer<'a> {
                     |object: u32| {
                         if !c.is_candidate(object) && self.may_be_nearer(object, p, wide(), active) {
                             let lipschitz = self.lipschitz[object as usize];
-                            c.promote(Candidate { span: Span::ALWAYS, object, lipschitz }, Record::UNSEEN);
+                            c.promote(Candidate { span: Span::ALWAYS, object, lipschitz });
                             upper.set(upper.get().min(self.upper_distance(object, p)));
                         }
                     },
@@ -900,8 +900,14 @@ impl<'a> PacketTracer<'a> {
             let obj = id.lane(lane);
             let mine = todo & id.ge(L::of(obj)) & id.le(L::of(obj));
             let o = &self.objects[obj as usize];
-            let f = |q: Vec3<L>| o.distance(q);
-            let grad = Vec3::new(f(p + dx) - f(p - dx), f(p + dy) - f(p - dy), f(p + dz) - f(p - dz));
+            // A loop, not six calls: each kernel then inlines the SDFs once
+            // here, not six times (compile time).
+            let points = [p + dx, p - dx, p + dy, p - dy, p + dz, p - dz];
+            let mut f = [zero; 6];
+            for (f, q) in f.iter_mut().zip(points) {
+                *f = o.distance(q);
+            }
+            let grad = Vec3::new(f[0] - f[1], f[2] - f[3], f[4] - f[5]);
             g = Vec3::select(mine, grad, g);
             todo = todo & !mine;
         }
