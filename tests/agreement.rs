@@ -42,6 +42,18 @@ fn render_culled(scene: &Scene, engine: &str, precision: Precision, culling: Cul
     render(scene, &settings, &options, &|_| {}).unwrap().image
 }
 
+/// Every scene in both precisions, rendered by the simd engine without
+/// culling and with `culling`: (scene, precision, full, culled).
+fn culled_pairs(culling: Culling) -> impl Iterator<Item = (String, Precision, Image, Image)> {
+    scenes().into_iter().flat_map(move |(name, scene)| {
+        [Precision::F64, Precision::F32].map(|precision| {
+            let full = render_culled(&scene, "simd", precision, Culling::Off);
+            let culled = render_culled(&scene, "simd", precision, culling);
+            (name.clone(), precision, full, culled)
+        })
+    })
+}
+
 /// Shares of channel values within 1/255 and 8/255, and the share of
 /// pixels whose centre ray hit another object (edges).
 fn compare(a: &Image, b: &Image) -> (f64, f64, f64) {
@@ -92,16 +104,12 @@ fn engines_agree_with_the_baseline() {
 #[test]
 fn exact_culling_keeps_the_image_exactly() {
     let mut failures = Vec::new();
-    for (name, scene) in scenes() {
-        for precision in [Precision::F64, Precision::F32] {
-            let full = render_culled(&scene, "simd", precision, Culling::Off);
-            let culled = render_culled(&scene, "simd", precision, Culling::Exact);
-            let differ = full.pixels.iter().zip(&culled.pixels).filter(|(p, q)| p != q).count();
-            println!("{name:>13} simd {}: exact culling changes {differ} pixels", precision.name());
-            if differ > 0 {
-                let first = full.pixels.iter().zip(&culled.pixels).find(|(p, q)| p != q);
-                failures.push(format!("{name} {}: {differ} pixels, first {first:?}", precision.name()));
-            }
+    for (name, precision, full, culled) in culled_pairs(Culling::Exact) {
+        let differ = full.pixels.iter().zip(&culled.pixels).filter(|(p, q)| p != q).count();
+        println!("{name:>13} simd {}: exact culling changes {differ} pixels", precision.name());
+        if differ > 0 {
+            let first = full.pixels.iter().zip(&culled.pixels).find(|(p, q)| p != q);
+            failures.push(format!("{name} {}: {differ} pixels, first {first:?}", precision.name()));
         }
     }
     assert!(failures.is_empty(), "exact culling changes images: {failures:#?}");
@@ -119,19 +127,15 @@ fn exact_culling_keeps_the_image_exactly() {
 #[test]
 fn bounded_culling_keeps_the_image() {
     let mut failures = Vec::new();
-    for (name, scene) in scenes() {
-        for precision in [Precision::F64, Precision::F32] {
-            let full = render_culled(&scene, "simd", precision, Culling::Off);
-            let culled = render_culled(&scene, "simd", precision, Culling::Bounded);
-            let (w1, w8, edges) = compare(&full, &culled);
-            println!("{name:>13} simd {}: culled vs full within 1/255 {w1:.4}, within 8/255 {w8:.4}", precision.name());
-            let close = match precision {
-                Precision::F64 => w1 >= F64_WITHIN_1,
-                Precision::F32 => w1 >= F32_WITHIN_1 && w8 >= F32_WITHIN_8,
-            };
-            if !close || edges > 0.0 {
-                failures.push(format!("{name} {}: {w1:.4}, other object {edges:.4}", precision.name()));
-            }
+    for (name, precision, full, culled) in culled_pairs(Culling::Bounded) {
+        let (w1, w8, edges) = compare(&full, &culled);
+        println!("{name:>13} simd {}: culled vs full within 1/255 {w1:.4}, within 8/255 {w8:.4}", precision.name());
+        let close = match precision {
+            Precision::F64 => w1 >= F64_WITHIN_1,
+            Precision::F32 => w1 >= F32_WITHIN_1 && w8 >= F32_WITHIN_8,
+        };
+        if !close || edges > 0.0 {
+            failures.push(format!("{name} {}: {w1:.4}, other object {edges:.4}", precision.name()));
         }
     }
     assert!(failures.is_empty(), "bounded culling changes images: {failures:#?}");
