@@ -374,12 +374,6 @@ impl Record {
     }
 }
 
-/// How much farther than the nearest distance the search through the
-/// hierarchy makes objects candidates: each becomes a record checked at
-/// every step, against a search at the next steps (bench96 1000x500: 2 to 4
-/// within noise of each other, 8 slower).
-const PROMOTE: f64 = 2.0;
-
 /// The widest packet (16 f32 lanes of AVX-512).
 const MAX_LANES: usize = 16;
 
@@ -710,21 +704,25 @@ impl<'a> PacketTracer<'a> {
                     break;
                 }
                 searched = true;
-                // Every object within PROMOTE times the distance so far
-                // becomes a candidate, so that the next steps bound it by
-                // its own record instead of searching again.
-                // The distance falls as objects are promoted (by an upper
-                // bound of theirs), and so does the reach of the search.
+                // Every object that may be nearer than the distance so far
+                // becomes a candidate, and the next steps bound it by its
+                // own record. The distance falls as objects are promoted (by
+                // an upper bound of theirs), and so does the reach of the
+                // search. Promoting farther objects too (up to twice the
+                // distance, as this did first) saves searches at later steps
+                // but makes every step test more records: at 10,000 objects
+                // each step then tested ten times more candidates, and the
+                // render took 1.8x as long (docs/benchmarks.md).
                 let upper = std::cell::Cell::new(near.best);
-                let wide = inlined(
+                let reach = inlined(
                     #[inline(always)]
-                    || upper.get().max(L::of(0.0)) * L::of(PROMOTE),
+                    || upper.get().max(L::of(0.0)),
                 );
                 base = c.list.len();
                 let mut offer = inlined(
                     #[inline(always)]
                     |object: u32| {
-                        if !c.is_candidate(object) && self.may_be_nearer(object, p, wide(), active) {
+                        if !c.is_candidate(object) && self.may_be_nearer(object, p, reach(), active) {
                             let lipschitz = self.lipschitz[object as usize];
                             c.promote(Candidate { span: Span::ALWAYS, object, lipschitz });
                             upper.set(upper.get().min(self.upper_distance(object, p)));
@@ -736,11 +734,11 @@ impl<'a> PacketTracer<'a> {
                 }
                 self.bvh.visit(
                     #[inline(always)]
-                    |b| box_may_be_nearer(b, p, wide(), self.slack, active),
+                    |b| box_may_be_nearer(b, p, reach(), self.slack, active),
                     offer,
                 );
-                // What was not made a candidate is farther than `wide`.
-                (wide() + t).store(&mut c.rest);
+                // What was not made a candidate is farther than `reach`.
+                (reach() + t).store(&mut c.rest);
                 continue;
             } else {
                 break;
