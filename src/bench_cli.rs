@@ -3,7 +3,7 @@
 
 use clap::ValueEnum;
 use sphere::bench::{self, BenchScene, Event, Plan};
-use sphere::engine::{self, Precision};
+use sphere::engine::{self, Culling, Precision};
 use sphere::scene::generate::{self, Spec};
 use sphere::{Error, Scene};
 use std::path::{Path, PathBuf};
@@ -17,7 +17,8 @@ pub enum Preset {
     Sizes,
     /// Time over scene size: 1 to 64 objects per kind (generated), 1000x500.
     Objects,
-    /// Issue 6's scale series: 1 to 100,000 objects (generated), simd, 1000x500.
+    /// Time over many objects: 1 to 100,000 (generated), simd with every
+    /// culling mode, 1000x500.
     Scale,
 }
 
@@ -50,6 +51,15 @@ pub struct BenchArgs {
     /// Precisions, comma-separated (default: f64; preset speedup: f64,f32).
     #[arg(long, value_delimiter = ',', value_parser = Precision::NAMES, value_name = "f64,f32")]
     precisions: Option<Vec<String>>,
+    /// Culling modes of the simd engine, comma-separated (default: exact;
+    /// preset scale: exact,bounded,off).
+    #[arg(long, value_delimiter = ',', value_parser = ["exact", "bounded", "off"], value_name = "MODE,...")]
+    cullings: Option<Vec<String>>,
+    /// Scenes of more objects run only with culling (without, a render's
+    /// time grows with the objects); "none" for no cap [default: none;
+    /// preset scale: 1000].
+    #[arg(long, value_name = "N")]
+    max_objects_unculled: Option<String>,
     /// Thread counts, comma-separated (default: 1 and the number of cores).
     #[arg(long, value_delimiter = ',', value_name = "N,...")]
     threads: Option<Vec<usize>>,
@@ -87,7 +97,8 @@ generated scene of speedup and sizes):
   sizes    sizes 200x100,400x200,800x400,1000x500,1600x800,2000x1000, precisions f64,
            threads 1,2, scene --per-kind 16
   objects  --per-kind 1,2,4,8,16,32,64, sizes 1000x500, precisions f64, threads 1,2
-  scale    --objects 1,16,96,1000,10000,100000, engines simd, sizes 1000x500, threads 2
+  scale    --objects 1,16,96,1000,10000,100000, engines simd, cullings exact,bounded,off,
+           --max-objects-unculled 1000, sizes 1000x500, threads 2
 Presets cap each configuration at 30 s of timed renders (--max-seconds), at
 least 3 repetitions (--min-reps). The method is in docs/benchmarks.md.";
 
@@ -143,6 +154,20 @@ fn plan(a: &BenchArgs) -> Result<Plan, Error> {
             t
         }
     };
+    let cullings = match (&a.cullings, preset) {
+        (Some(c), _) => c.clone(),
+        (None, Some(Preset::Scale)) => list(&["exact", "bounded", "off"]),
+        (None, _) => list(&["exact"]),
+    };
+    let cullings = cullings.iter().map(|c| Culling::from_name(c).expect("clap checked the name")).collect();
+    let max_objects_unculled = match (a.max_objects_unculled.as_deref(), preset) {
+        (Some("none"), _) => None,
+        (Some(n), _) => Some(n.parse::<usize>().map_err(|_| {
+            usage(format!("--max-objects-unculled: expected a number of objects or \"none\", got \"{n}\""))
+        })?),
+        (None, Some(Preset::Scale)) => Some(1000),
+        (None, _) => None,
+    };
     let max_seconds = match a.max_seconds.as_deref() {
         Some("none") => None,
         Some(s) => Some(
@@ -172,6 +197,8 @@ fn plan(a: &BenchArgs) -> Result<Plan, Error> {
         engines,
         precisions,
         threads,
+        cullings,
+        max_objects_unculled,
         reps,
         min_reps: a.min_reps.unwrap_or_else(|| reps.min(3)),
         max_seconds,

@@ -94,6 +94,9 @@ fn a_tiny_bench_writes_table_csv_and_json() {
             "baseline" => assert_eq!(vs, ""),
             _ => assert!(vs.parse::<f64>().unwrap() > 0.0, "{row:?}"),
         }
+        // The default culling of the engine that culls; none for the others.
+        let culling = if row[col("engine")] == "simd" { "exact" } else { "-" };
+        assert_eq!(row[col("culling")], culling, "{row:?}");
         assert!(!row[col("isa")].is_empty() && !row[col("date")].is_empty());
     }
     let objects: Vec<&str> = rows[1..].iter().map(|r| r[col("objects")].as_str()).collect();
@@ -140,6 +143,8 @@ fn bad_bench_arguments_name_the_flag() {
     refused(&["--max-seconds=-1"], "--max-seconds: must be > 0");
     refused(&["--max-seconds", "0"], "--max-seconds: must be > 0");
     refused(&["--precisions", "f16"], "--precisions");
+    refused(&["--cullings", "maybe"], "--cullings");
+    refused(&["--max-objects-unculled", "many"], "--max-objects-unculled: expected a number");
     refused(&["--preset", "huge"], "--preset");
     refused(&["--per-kind", "0"], "--per-kind");
     refused(&["--objects", "2", "--kinds", "cube"], "--kinds: unknown kind \"cube\"");

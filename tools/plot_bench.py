@@ -65,18 +65,20 @@ def read_rows(paths):
 
 
 def series_key(row):
-    return (row["engine"], row["precision"], row["threads"])
+    # CSV files from before the culling column ran the default, exact.
+    culling = row.get("culling") or ("exact" if row["engine"] == "simd" else "-")
+    return (row["engine"], row["precision"], row["threads"], culling)
 
 
 def series_sort(key):
-    engine, precision, threads = key
+    engine, precision, threads, culling = key
     rank = ENGINE_ORDER.index(engine) if engine in ENGINE_ORDER else len(ENGINE_ORDER)
-    return (rank, engine, precision, threads)
+    return (rank, engine, precision, threads, culling)
 
 
 def label(key):
-    engine, precision, threads = key
-    return f"{engine} {precision} t{threads}"
+    engine, precision, threads, culling = key
+    return f"{engine} {precision} t{threads}" + ("" if culling == "-" else f" culling {culling}")
 
 
 def plot_series(ax, rows, x_of, tick_of):
@@ -90,7 +92,7 @@ def plot_series(ax, rows, x_of, tick_of):
         xs = [x_of(r) for r in pts]
         ys = [r["median_s"] for r in pts]
         err = [[r["median_s"] - r["ci_low_s"] for r in pts], [r["ci_high_s"] - r["median_s"] for r in pts]]
-        style = "-" if key[1] == "f64" else "--"
+        style = {"off": ":", "bounded": "-."}.get(key[3], "-" if key[1] == "f64" else "--")
         marker = "o" if key[2] == 1 else "s"
         ax.errorbar(xs, ys, yerr=err, linestyle=style, marker=marker, markersize=4, capsize=2, label=label(key))
     ax.set_xscale("log")
@@ -181,7 +183,7 @@ def roofline(rows, flops, ghz, fma_units, cores, out):
     by_series = defaultdict(list)
     for row, gflops in points:
         by_series[(row["engine"], row["precision"])].append((row["threads"], gflops, row))
-    for engine, precision in sorted(by_series, key=lambda k: series_sort((k[0], k[1], 0))):
+    for engine, precision in sorted(by_series, key=lambda k: series_sort((k[0], k[1], 0, ""))):
         pts = sorted(by_series[(engine, precision)], key=lambda p: p[0])
         ax.plot(
             [p[0] for p in pts],

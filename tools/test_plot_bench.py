@@ -72,6 +72,26 @@ class PlotBench(unittest.TestCase):
             written = plot_bench.main([str(tmp / "bench.csv"), "--out", str(tmp)])
             self.assertEqual([p.name for p in written], ["time-vs-size.png"])
 
+    def test_culling_modes_are_series_of_their_own(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            tmp = Path(tmp)
+            rows = []
+            for culling, per_object in (("exact", 1e-4), ("off", 1e-2)):
+                for k in (16, 96, 1000):
+                    t = k * per_object
+                    rows.append([f"gen-k{k}-s96", k, 1000, 500, "simd", "f64", 2, culling, 3, t, t, t, 2, 2600])
+            write_csv(tmp / "bench.csv", COLUMNS[:7] + ["culling"] + COLUMNS[7:], rows)
+            read = plot_bench.read_rows([tmp / "bench.csv"])
+            keys = {plot_bench.series_key(r) for r in read}
+            self.assertEqual(keys, {("simd", "f64", 2, "exact"), ("simd", "f64", 2, "off")})
+            self.assertEqual(plot_bench.label(("simd", "f64", 2, "off")), "simd f64 t2 culling off")
+            written = plot_bench.main([str(tmp / "bench.csv"), "--out", str(tmp)])
+            self.assertEqual([p.name for p in written], ["time-vs-objects.png"])
+        # Files from before the culling column: simd ran exact culling.
+        old = {"engine": "simd", "precision": "f64", "threads": 1}
+        self.assertEqual(plot_bench.series_key(old)[3], "exact")
+        self.assertEqual(plot_bench.series_key({**old, "engine": "baseline"})[3], "-")
+
     def test_flops_file_needs_its_columns(self):
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "flops.csv"

@@ -45,6 +45,11 @@ pub struct Plan {
     pub engines: Vec<String>,
     pub precisions: Vec<Precision>,
     pub threads: Vec<usize>,
+    /// Culling modes of the engines that cull (`simd`); the others run once.
+    pub cullings: Vec<Culling>,
+    /// Scenes of more objects are not run without culling (culling off, or
+    /// an engine that does not cull), whose time grows with the objects.
+    pub max_objects_unculled: Option<usize>,
     /// Timed repetitions per configuration (at most).
     pub reps: usize,
     /// Repetitions a configuration gets even past its time budget.
@@ -58,7 +63,8 @@ pub struct Plan {
     pub seed: u64,
 }
 
-/// One configuration: which scene, size, engine, precision and threads.
+/// One configuration: which scene, size, engine, precision, threads and
+/// culling.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
 pub struct Config {
     pub scene: String,
@@ -68,11 +74,22 @@ pub struct Config {
     pub engine: String,
     pub precision: &'static str,
     pub threads: usize,
+    /// The culling mode, or "-" for an engine that does not cull.
+    pub culling: &'static str,
+}
+
+/// Whether `engine` skips objects by bounds (and so takes `--culling`).
+pub fn culls(engine: &str) -> bool {
+    engine == "simd"
 }
 
 impl Config {
     pub fn label(&self) -> String {
-        format!("{} {}x{} {} {} t{}", self.scene, self.width, self.height, self.engine, self.precision, self.threads)
+        let culling = if self.culling == "-" { String::new() } else { format!(" culling {}", self.culling) };
+        format!(
+            "{} {}x{} {} {} t{}{culling}",
+            self.scene, self.width, self.height, self.engine, self.precision, self.threads
+        )
     }
 }
 
@@ -186,6 +203,9 @@ impl Plan {
         if self.precisions.is_empty() {
             return Err(usage("--precisions: give at least one precision".into()));
         }
+        if self.cullings.is_empty() {
+            return Err(usage("--cullings: give at least one culling mode".into()));
+        }
         if self.threads.is_empty() || self.threads.contains(&0) {
             return Err(usage("--threads: every thread count must be at least 1".into()));
         }
@@ -210,7 +230,7 @@ impl Plan {
     }
 
     /// Every configuration, scenes outermost, then sizes, threads,
-    /// precisions and engines (the order of the tables).
+    /// precisions, engines and culling modes (the order of the tables).
     pub fn configs(&self) -> Vec<(usize, Config)> {
         let mut out = Vec::new();
         for (i, s) in self.scenes.iter().enumerate() {
@@ -220,18 +240,30 @@ impl Plan {
                 for &threads in &self.threads {
                     for &precision in &self.precisions {
                         for engine in &self.engines {
-                            out.push((
-                                i,
-                                Config {
-                                    scene: s.name.clone(),
-                                    objects: s.scene.objects.len(),
-                                    width,
-                                    height,
-                                    engine: engine.clone(),
-                                    precision: precision.name(),
-                                    threads,
-                                },
-                            ));
+                            let cullings: Vec<&'static str> = if culls(engine) {
+                                self.cullings.iter().map(|c| c.name()).collect()
+                            } else {
+                                vec!["-"]
+                            };
+                            for culling in cullings {
+                                let unculled = culling == "-" || culling == "off";
+                                if unculled && self.max_objects_unculled.is_some_and(|m| s.scene.objects.len() > m) {
+                                    continue;
+                                }
+                                out.push((
+                                    i,
+                                    Config {
+                                        scene: s.name.clone(),
+                                        objects: s.scene.objects.len(),
+                                        width,
+                                        height,
+                                        engine: engine.clone(),
+                                        precision: precision.name(),
+                                        threads,
+                                        culling,
+                                    },
+                                ));
+                            }
                         }
                     }
                 }
@@ -255,7 +287,7 @@ pub fn run(plan: &Plan, event: &mut dyn FnMut(Event)) -> Result<Report> {
             engine: c.engine.clone(),
             precision: Precision::from_name(c.precision).expect("a precision name"),
             threads: Some(c.threads),
-            culling: Culling::Exact,
+            culling: Culling::from_name(c.culling).unwrap_or(Culling::Exact),
         };
         let r = engine::render(s, &settings, &options, &|_| {})?;
         Ok((r.stats.wall_time.as_secs_f64(), r.stats.counters))
@@ -305,7 +337,7 @@ pub fn run(plan: &Plan, event: &mut dyn FnMut(Event)) -> Result<Report> {
         .map(|(i, (_, c))| {
             let time = stats::median_ci(&times[i], LEVEL).expect("every configuration ran at least once");
             let baseline = (c.engine != "baseline")
-                .then(|| configs.iter().position(|(_, b)| b.engine == "baseline" && same_but(b, c, "engine")))
+                .then(|| configs.iter().position(|(_, b)| b.engine == "baseline" && same_but(b, c, "engine+culling")))
                 .flatten();
             ConfigResult {
                 config: c.clone(),
@@ -328,8 +360,8 @@ pub fn run(plan: &Plan, event: &mut dyn FnMut(Event)) -> Result<Report> {
         }
     }
 
-    // Engine steps first, then precision, then threads; per scene and size.
-    let rank = |f: &str| ["engine", "precision", "threads"].iter().position(|x| *x == f);
+    // Engine steps first, then culling, precision, threads; per scene and size.
+    let rank = |f: &str| ["engine", "culling", "precision", "threads"].iter().position(|x| *x == f);
     let scene_rank = |name: &str| plan.scenes.iter().position(|s| s.name == name);
     ratios.sort_by_key(|r| (scene_rank(&r.a.scene), r.a.width, r.a.height, rank(r.factor)));
 
@@ -347,23 +379,34 @@ pub fn run(plan: &Plan, event: &mut dyn FnMut(Event)) -> Result<Report> {
     Ok(Report { machine, method, configs: results, ratios })
 }
 
-/// Whether `a` and `b` agree on everything but `factor` (and differ in it,
-/// unless it is "none").
+/// Whether `a` and `b` agree on everything but `factor` ("engine+culling"
+/// for both: engines that do not cull have none).
 fn same_but(a: &Config, b: &Config, factor: &str) -> bool {
+    let free = |f: &str| factor.split('+').any(|x| x == f);
     a.scene == b.scene
         && (a.width, a.height) == (b.width, b.height)
-        && (factor == "engine" || a.engine == b.engine)
-        && (factor == "precision" || a.precision == b.precision)
-        && (factor == "threads" || a.threads == b.threads)
+        && (free("engine") || a.engine == b.engine)
+        && (free("culling") || a.culling == b.culling)
+        && (free("precision") || a.precision == b.precision)
+        && (free("threads") || a.threads == b.threads)
 }
 
 /// The factor in which `b` is the next step from `a`: a later engine in
-/// the plan's order, f32 after f64 (the plan's order), more threads.
+/// the plan's order (at the plan's first culling mode), a later culling
+/// mode, f32 after f64 (the plan's order), more threads.
 fn one_factor_apart(plan: &Plan, a: &Config, b: &Config) -> Option<&'static str> {
     let pos = |list: &[String], x: &str| list.iter().position(|e| e == x);
     let prec: Vec<String> = plan.precisions.iter().map(|p| p.name().to_string()).collect();
-    if same_but(a, b, "engine") && pos(&plan.engines, &a.engine) < pos(&plan.engines, &b.engine) {
+    let cull: Vec<String> = plan.cullings.iter().map(|c| c.name().to_string()).collect();
+    let first_culling = |c: &Config| c.culling == "-" || pos(&cull, c.culling) == Some(0);
+    if same_but(a, b, "engine+culling")
+        && first_culling(a)
+        && first_culling(b)
+        && pos(&plan.engines, &a.engine) < pos(&plan.engines, &b.engine)
+    {
         Some("engine")
+    } else if same_but(a, b, "culling") && pos(&cull, a.culling) < pos(&cull, b.culling) {
+        Some("culling")
     } else if same_but(a, b, "precision") && pos(&prec, a.precision) < pos(&prec, b.precision) {
         Some("precision")
     } else if same_but(a, b, "threads") && a.threads < b.threads {
@@ -403,6 +446,8 @@ mod tests {
             engines: vec!["baseline".into(), "simd".into()],
             precisions: vec![Precision::F64, Precision::F32],
             threads: vec![1, 2],
+            cullings: vec![Culling::Exact],
+            max_objects_unculled: None,
             reps: 3,
             min_reps: 1,
             max_seconds: None,
@@ -429,6 +474,7 @@ mod tests {
         };
         assert!(err(&|p| p.engines = vec!["warp".into()]).starts_with("--engines: unknown engine \"warp\""));
         assert!(err(&|p| p.threads = vec![1, 0]).starts_with("--threads"));
+        assert!(err(&|p| p.cullings.clear()).starts_with("--cullings"));
         assert!(err(&|p| p.reps = 0).starts_with("--reps"));
         assert!(err(&|p| p.min_reps = 5).starts_with("--min-reps"));
         assert!(err(&|p| p.max_seconds = Some(-1.0)).starts_with("--max-seconds"));
@@ -482,5 +528,37 @@ mod tests {
         let report = run(&p, &mut |_| {}).unwrap();
         assert!(report.configs.iter().all(|c| c.times_s.len() == 2));
         assert_eq!(report.method.rounds, 2);
+    }
+
+    #[test]
+    fn culling_modes_multiply_only_the_engines_that_cull() {
+        let mut p = plan();
+        p.sizes = vec![(8, 4)];
+        p.threads = vec![1];
+        p.precisions = vec![Precision::F64];
+        p.cullings = vec![Culling::Exact, Culling::Bounded, Culling::Off];
+        p.warmup = 0;
+        p.reps = 2;
+        let report = run(&p, &mut |_| {}).unwrap();
+        let cells: Vec<_> = report.configs.iter().map(|c| (c.config.engine.as_str(), c.config.culling)).collect();
+        assert_eq!(cells, [("baseline", "-"), ("simd", "exact"), ("simd", "bounded"), ("simd", "off")]);
+        // Every simd mode is compared with the baseline; the engine step is
+        // taken at the first culling mode, and each later mode is a step
+        // from each earlier one.
+        assert!(report.configs[1..].iter().all(|c| c.vs_baseline.is_some()));
+        let steps: Vec<_> = report.ratios.iter().map(|r| (r.factor, r.a.culling, r.b.culling)).collect();
+        assert_eq!(
+            steps,
+            [
+                ("engine", "-", "exact"),
+                ("culling", "exact", "bounded"),
+                ("culling", "exact", "off"),
+                ("culling", "bounded", "off")
+            ]
+        );
+        // Scenes with more objects than the cap are not run unculled.
+        p.max_objects_unculled = Some(0);
+        let cells: Vec<_> = p.configs().into_iter().map(|(_, c)| c.culling).collect();
+        assert_eq!(cells, ["exact", "bounded"]);
     }
 }

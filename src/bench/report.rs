@@ -6,7 +6,7 @@ use super::{Config, Interval, LEVEL, Ratio, Report};
 use std::fmt::Write;
 
 /// The CSV header, in order.
-pub const CSV_COLUMNS: [&str; 31] = [
+pub const CSV_COLUMNS: [&str; 32] = [
     "scene",
     "objects",
     "width",
@@ -14,6 +14,7 @@ pub const CSV_COLUMNS: [&str; 31] = [
     "engine",
     "precision",
     "threads",
+    "culling",
     "reps",
     "median_s",
     "ci_low_s",
@@ -92,8 +93,18 @@ pub fn to_table(report: &Report) -> String {
 
     let scene_w = report.configs.iter().map(|c| c.config.scene.len()).max().unwrap_or(5).max(5);
     let header = format!(
-        "{:<scene_w$}  {:>9}  {:<11}  {:<4}  {:>3}  {:>4}  {:>10}  {:<24}  {:>9}  {}",
-        "scene", "size", "engine", "prec", "thr", "reps", "median s", "95% CI (s)", "Mpixel/s", "vs baseline [95% CI]"
+        "{:<scene_w$}  {:>9}  {:<11}  {:<4}  {:>3}  {:<7}  {:>4}  {:>10}  {:<24}  {:>9}  {}",
+        "scene",
+        "size",
+        "engine",
+        "prec",
+        "thr",
+        "culling",
+        "reps",
+        "median s",
+        "95% CI (s)",
+        "Mpixel/s",
+        "vs baseline [95% CI]"
     );
     let _ = writeln!(out, "{header}");
     let _ = writeln!(out, "{}", "-".repeat(header.len() + 8));
@@ -106,12 +117,13 @@ pub fn to_table(report: &Report) -> String {
         };
         let _ = writeln!(
             out,
-            "{:<scene_w$}  {:>9}  {:<11}  {:<4}  {:>3}  {:>4}  {:>10}  {:<24}  {:>9.3}  {vs}",
+            "{:<scene_w$}  {:>9}  {:<11}  {:<4}  {:>3}  {:<7}  {:>4}  {:>10}  {:<24}  {:>9.3}  {vs}",
             c.scene,
             size(c),
             c.engine,
             c.precision,
             c.threads,
+            c.culling,
             r.times_s.len(),
             secs(r.time.median),
             interval(&r.time, secs),
@@ -133,6 +145,11 @@ fn ratio_line(r: &Ratio) -> String {
     let (fixed, from, to) = match r.factor {
         "engine" => (format!("{} t{}", a.precision, a.threads), a.engine.clone(), b.engine.clone()),
         "precision" => (format!("{} t{}", a.engine, a.threads), a.precision.to_string(), b.precision.to_string()),
+        "culling" => (
+            format!("{} {} t{}", a.engine, a.precision, a.threads),
+            format!("culling {}", a.culling),
+            format!("culling {}", b.culling),
+        ),
         _ => (format!("{} {}", a.engine, a.precision), format!("t{}", a.threads), format!("t{}", b.threads)),
     };
     let s = &r.speedup;
@@ -167,7 +184,7 @@ pub fn to_csv(report: &Report) -> String {
             _ => String::new(),
         };
         let w = &r.work;
-        let fields: [String; 31] = [
+        let fields: [String; 32] = [
             c.scene.clone(),
             c.objects.to_string(),
             c.width.to_string(),
@@ -175,6 +192,7 @@ pub fn to_csv(report: &Report) -> String {
             c.engine.clone(),
             c.precision.to_string(),
             c.threads.to_string(),
+            c.culling.to_string(),
             r.times_s.len().to_string(),
             format!("{:e}", t.median),
             format!("{:e}", t.low),
