@@ -89,7 +89,7 @@ pub fn describe(scene: &Scene) -> String {
 /// that it does not do).
 fn specialization(scene: &Scene, counts: &[usize], out: &mut String) {
     let s = &scene.settings;
-    let _ = writeln!(out, "specialization (simd engine):");
+    let _ = writeln!(out, "specialization (simd engine; --no-specialization turns it off, same image):");
     let present: Vec<&str> = KINDS.iter().zip(counts).filter(|(_, n)| **n > 0).map(|(k, _)| *k).collect();
     let _ = writeln!(
         out,
@@ -120,6 +120,11 @@ fn specialization(scene: &Scene, counts: &[usize], out: &mut String) {
             (_, true) => "none (no lights)",
             _ => "only toward lights in front of the surface (n·l > 0)",
         }
+    );
+    let _ = writeln!(
+        out,
+        "  specular term: {}",
+        if s.specular == 0.0 { "left out (specular coefficient 0)" } else { "evaluated (specular coefficient > 0)" }
     );
     let bounded = scene.objects.len() - counts[1];
     let _ = writeln!(

@@ -181,7 +181,7 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
             if vis <= R::of(0.0) {
                 continue;
             }
-            let response = shading::phong(n, l, v, albedo, R::of(s.specular), R::of(material.shininess));
+            let response = shading::phong(n, l, v, albedo, Some(R::of(s.specular)), R::of(material.shininess));
             color = color + emission.mul_elem(response) * (shading::falloff(s.falloff, r) * vis);
         }
         let reflection = R::of(material.reflection);

@@ -103,6 +103,12 @@ struct RenderArgs {
     /// The same as --culling off.
     #[arg(long, conflicts_with = "culling")]
     no_culling: bool,
+    /// Do not leave out what the scene does not need (identity rotations,
+    /// shadow rays toward lights behind a surface, reflection rays of
+    /// surfaces that do not reflect, a zero specular term): the same image,
+    /// more work (simd engine; `sphere info` lists what applies).
+    #[arg(long)]
+    no_specialization: bool,
     /// Rotation convention: "course" (default) or "sphere" (the C++ SPHERE tracer's).
     #[arg(long, value_parser = RotationConvention::NAMES)]
     rotation_convention: Option<String>,
@@ -181,6 +187,7 @@ fn render(args: RenderArgs) -> Result<(), Error> {
             (Some(name), _) => Culling::from_name(name).expect("clap checked the name"),
             (None, false) => Culling::Exact,
         },
+        specialize: !args.no_specialization,
     };
 
     let rows = AtomicU32::new(0);

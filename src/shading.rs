@@ -18,14 +18,29 @@ pub fn falloff<R: Real>(falloff: Falloff, r: R) -> R {
 /// Phong's diffuse + specular response to one light, per unit of the
 /// light's irradiance, for unit normal `n`, unit direction to the light `l`
 /// and unit direction to the viewer `v`. Zero for a light behind the surface.
+/// `specular: None` leaves out the specular term, which is what a
+/// coefficient of 0 gives (0 · (r·v)^shininess is 0: r·v is clamped to
+/// [0, 1]), without its power.
 #[inline(always)]
-pub fn phong<R: Real>(n: Vec3<R>, l: Vec3<R>, v: Vec3<R>, albedo: Vec3<R>, specular: R, shininess: R) -> Vec3<R> {
+pub fn phong<R: Real>(
+    n: Vec3<R>,
+    l: Vec3<R>,
+    v: Vec3<R>,
+    albedo: Vec3<R>,
+    specular: Option<R>,
+    shininess: R,
+) -> Vec3<R> {
     let zero = R::of(0.0);
     let n_dot_l = n.dot(l);
     let facing = n_dot_l.gt(zero);
-    // Mirror direction of the light about n: 2(n·l)n − l.
-    let r = n * (R::of(2.0) * n_dot_l) - l;
-    let highlight = specular * r.dot(v).max(zero).powf(shininess);
+    let highlight = match specular {
+        Some(specular) => {
+            // Mirror direction of the light about n: 2(n·l)n − l.
+            let r = n * (R::of(2.0) * n_dot_l) - l;
+            specular * r.dot(v).max(zero).powf(shininess)
+        }
+        None => zero,
+    };
     let response = albedo * n_dot_l + Vec3::splat(highlight);
     Vec3::select(facing, response, Vec3::zero())
 }
@@ -49,15 +64,18 @@ mod tests {
         let n = Vec3::new(0.0, 1.0, 0.0);
         let albedo = Vec3::new(0.5, 0.25, 1.0);
         // Light straight above, viewer straight above: cosine 1, highlight 1.
-        let c = phong(n, n, n, albedo, 0.5, 10.0);
+        let c = phong(n, n, n, albedo, Some(0.5), 10.0);
         assert_eq!(c, Vec3::new(1.0, 0.75, 1.5));
         // Light behind the surface: nothing.
-        let c = phong(n, -n, n, albedo, 0.5, 10.0);
+        let c = phong(n, -n, n, albedo, Some(0.5), 10.0);
         assert_eq!(c, Vec3::zero());
         // Light at 60° from the normal, viewer on the mirror side.
         let l = Vec3::new(3f64.sqrt() / 2.0, 0.5, 0.0);
         let v = Vec3::new(-(3f64.sqrt()) / 2.0, 0.5, 0.0);
-        let c = phong(n, l, v, albedo, 1.0, 2.0);
+        let c = phong(n, l, v, albedo, Some(1.0), 2.0);
+        // Without the specular term: exactly a coefficient of 0.
+        assert_eq!(phong(n, l, v, albedo, None, 2.0), phong(n, l, v, albedo, Some(0.0), 2.0));
+        assert_ne!(phong(n, l, v, albedo, None, 2.0), c);
         assert!((c.x - (0.25 + 1.0)).abs() < 1e-12);
     }
 

@@ -38,7 +38,7 @@ fn render_with(scene: &Scene, engine: &str, precision: Precision) -> Image {
 
 fn render_culled(scene: &Scene, engine: &str, precision: Precision, culling: Culling) -> Image {
     let settings = Settings { width: 80, height: 45, spp: 1, ..scene.settings.clone() };
-    let options = RenderOptions { engine: engine.into(), precision, threads: None, culling };
+    let options = RenderOptions { engine: engine.into(), precision, threads: None, culling, specialize: true };
     render(scene, &settings, &options, &|_| {}).unwrap().image
 }
 
@@ -139,4 +139,56 @@ fn bounded_culling_keeps_the_image() {
         }
     }
     assert!(failures.is_empty(), "bounded culling changes images: {failures:#?}");
+}
+
+/// Specialization leaves out only work that contributes nothing (identity
+/// rotations, shadow rays toward lights behind a surface, reflection rays
+/// of surfaces that do not reflect, a zero specular term): images (colour,
+/// depth, normal, id) are those of `--no-specialization` to the last bit,
+/// in both precisions, on every scene and on one with the specular term
+/// off; and it does leave work out (the steps AOV counts the steps of every
+/// ray of a pixel, so it may only fall).
+#[test]
+fn specialization_keeps_the_image_exactly() {
+    let mut cases = scenes();
+    let (_, showcase) = cases.iter().find(|(name, _)| name == "showcase").expect("scenes/showcase.json").clone();
+    let mut matte = showcase.clone();
+    matte.settings.specular = 0.0;
+    cases.push(("showcase, specular 0".into(), matte));
+    let mut failures = Vec::new();
+    let mut saved = 0;
+    for (name, scene) in &cases {
+        for precision in [Precision::F64, Precision::F32] {
+            let settings = Settings { width: 80, height: 45, spp: 1, ..scene.settings.clone() };
+            let run = |specialize| {
+                let options = RenderOptions {
+                    engine: "simd".into(),
+                    precision,
+                    threads: None,
+                    culling: Culling::Exact,
+                    specialize,
+                };
+                render(scene, &settings, &options, &|_| {}).unwrap()
+            };
+            let (on, off) = (run(true), run(false));
+            let same = |p: &sphere::Pixel, q: &sphere::Pixel| {
+                (p.rgb, p.depth, p.normal, p.object_id) == (q.rgb, q.depth, q.normal, q.object_id) && p.steps <= q.steps
+            };
+            let differ = on.image.pixels.iter().zip(&off.image.pixels).filter(|(p, q)| !same(p, q)).count();
+            let rays = |r: &sphere::engine::Render| r.stats.counters.shadow_rays + r.stats.counters.reflection_rays;
+            println!(
+                "{name:>20} {}: {differ} pixels differ, rays {} against {}",
+                precision.name(),
+                rays(&on),
+                rays(&off)
+            );
+            if differ > 0 {
+                failures.push(format!("{name} {}: {differ} pixels", precision.name()));
+            }
+            assert!(rays(&on) <= rays(&off), "{name}: specialization traced more rays");
+            saved += rays(&off) - rays(&on);
+        }
+    }
+    assert!(failures.is_empty(), "specialization changes images: {failures:#?}");
+    assert!(saved > 0, "specialization left no ray out on any scene");
 }

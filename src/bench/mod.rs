@@ -288,6 +288,7 @@ pub fn run(plan: &Plan, event: &mut dyn FnMut(Event)) -> Result<Report> {
             precision: Precision::from_name(c.precision).expect("a precision name"),
             threads: Some(c.threads),
             culling: Culling::from_name(c.culling).unwrap_or(Culling::Exact),
+            specialize: true,
         };
         let r = engine::render(s, &settings, &options, &|_| {})?;
         Ok((r.stats.wall_time.as_secs_f64(), r.stats.counters))

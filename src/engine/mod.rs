@@ -98,6 +98,9 @@ pub struct Job<'a> {
     pub precision: Precision,
     /// How engines that can skip objects do so (see [`Culling`]).
     pub culling: Culling,
+    /// Whether the `simd` engine leaves out what the scene does not need
+    /// (see [`RenderOptions::specialize`]).
+    pub specialize: bool,
     /// Called with the number of rows finished so far (from any thread).
     pub progress: &'a (dyn Fn(u32) + Sync),
 }
@@ -134,6 +137,13 @@ pub struct RenderOptions {
     pub threads: Option<usize>,
     /// How engines that cull skip objects.
     pub culling: Culling,
+    /// Whether the `simd` engine leaves out, decided once per scene, what
+    /// contributes nothing: the rotation of objects whose rotation is the
+    /// identity, shadow rays toward lights behind the surface, reflection
+    /// rays from surfaces that do not reflect, the specular term when the
+    /// specular coefficient is 0. Off does all of it and renders the same
+    /// image (`tests/agreement.rs`); `sphere info` lists what applies.
+    pub specialize: bool,
 }
 
 impl Default for RenderOptions {
@@ -143,6 +153,7 @@ impl Default for RenderOptions {
             precision: Precision::F64,
             threads: None,
             culling: Culling::Exact,
+            specialize: true,
         }
     }
 }
@@ -170,7 +181,14 @@ pub fn render(
         builder = builder.num_threads(n);
     }
     let pool = builder.build().map_err(|e| Error::Usage { message: format!("cannot start threads: {e}") })?;
-    let job = Job { scene, settings, precision: options.precision, culling: options.culling, progress };
+    let job = Job {
+        scene,
+        settings,
+        precision: options.precision,
+        culling: options.culling,
+        specialize: options.specialize,
+        progress,
+    };
     let start = Instant::now();
     let (image, counters) = pool.install(|| engine.render(&job));
     let stats = Stats { counters, wall_time: start.elapsed(), threads: pool.current_num_threads() };

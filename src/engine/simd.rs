@@ -49,7 +49,7 @@ impl Engine for Simd {
 
 /// Renders with the lanes of `isa`, one band of packet tiles per task.
 pub(crate) fn render_with(job: &Job, isa: Isa) -> (Image, Counters) {
-    let tracer = PacketTracer::new(job.scene, job.settings, job.culling);
+    let tracer = PacketTracer::new(job.scene, job.settings, job.culling, job.specialize);
     let (f32s, f64s) = isa.lanes();
     let lanes = if job.precision == Precision::F32 { f32s } else { f64s };
     let (_, band) = isa::tile_shape(lanes);
@@ -426,8 +426,8 @@ struct March<L: Packet> {
 
 pub(crate) struct PacketTracer<'a> {
     settings: &'a Settings,
-    /// All objects by index, with the rotation skipped where it is the
-    /// identity, and their bounds.
+    /// All objects by index (specialized: with the rotation skipped where it
+    /// is the identity), and their bounds.
     objects: Vec<Instance<Shape>>,
     bounds: Vec<Bound>,
     /// Per object, whether its SDF is 1-Lipschitz (see [`Candidate`]).
@@ -443,6 +443,9 @@ pub(crate) struct PacketTracer<'a> {
     lights: Vec<(DVec3, DVec3)>,
     camera: Camera,
     culling: Culling,
+    /// Whether to leave out what contributes nothing (see
+    /// [`RenderOptions::specialize`](crate::engine::RenderOptions::specialize)).
+    specialize: bool,
     /// With culling, how far from a bound a ray must pass for the object to
     /// be left out of the packet's candidates (its *margin*); `None`
     /// evaluates every object at every step.
@@ -457,11 +460,11 @@ pub(crate) struct PacketTracer<'a> {
 }
 
 impl<'a> PacketTracer<'a> {
-    pub(crate) fn new(scene: &Scene, settings: &'a Settings, culling: Culling) -> Self {
+    pub(crate) fn new(scene: &Scene, settings: &'a Settings, culling: Culling, specialize: bool) -> Self {
         let conv = settings.rotation_convention;
         let camera = Camera::new(&scene.camera, conv, settings.width, settings.height);
-        let objects: Vec<_> =
-            scene.objects.iter().map(|o| Instance::skipping_identity(o.shape.clone(), o, conv)).collect();
+        let instance = if specialize { Instance::skipping_identity } else { Instance::new };
+        let objects: Vec<_> = scene.objects.iter().map(|o| instance(o.shape.clone(), o, conv)).collect();
         let bounds: Vec<Bound> = objects.iter().map(Bound::of).collect();
         let mut balls = Vec::new();
         let mut unbounded = Vec::new();
@@ -474,6 +477,7 @@ impl<'a> PacketTracer<'a> {
         let slack = cull_margin(scene, settings, camera.origin);
         PacketTracer {
             culling,
+            specialize,
             cull: match culling {
                 Culling::Off => None,
                 Culling::Exact => Some(slack + exact_reach(scene)),
@@ -1002,7 +1006,9 @@ impl<'a> PacketTracer<'a> {
             let to_light = Vec3::of(light_pos) - p;
             let r = to_light.length();
             let l = to_light * (L::of(1.0) / r);
-            let lit = hit & n.dot(l).gt(zero);
+            // Specialized, no shadow ray goes to a light behind the surface
+            // (its response is zero).
+            let lit = if self.specialize { hit & n.dot(l).gt(zero) } else { hit };
             if !lit.any() {
                 continue;
             }
@@ -1010,7 +1016,8 @@ impl<'a> PacketTracer<'a> {
             let dist_q = to_light_q.length();
             let vis = self.visibility(q, to_light_q * (L::of(1.0) / dist_q), dist_q, lit, px);
             let lit = lit & vis.gt(zero);
-            let response = shading::phong(n, l, v, albedo, L::of(s.specular), shininess);
+            let specular = (s.specular != 0.0 || !self.specialize).then(|| L::of(s.specular));
+            let response = shading::phong(n, l, v, albedo, specular, shininess);
             let add = Vec3::of(emission).mul_elem(response) * (shading::falloff(s.falloff, r) * vis);
             color = Vec3::select(lit, color + add, color);
         }
@@ -1050,7 +1057,10 @@ impl<'a> PacketTracer<'a> {
                 let reflection = self.gather(m.id, hit, |mat| mat.reflection);
                 total = Vec3::select(hit, total + local * (throughput * (L::of(1.0) - reflection)), total);
                 throughput *= reflection;
-                active = if depth < s.max_depth { hit & reflection.gt(zero) } else { L::mask_from_fn(|_| false) };
+                // Specialized, only reflective surfaces spawn reflection rays
+                // (the others' would be weighted by zero).
+                let reflects = if self.specialize { hit & reflection.gt(zero) } else { hit };
+                active = if depth < s.max_depth { reflects } else { L::mask_from_fn(|_| false) };
                 px.counters.reflection_rays += count::<L>(active);
                 o = p + n * L::of(s.epsilon * OFFSET_EPSILONS);
                 d = d.reflect(n);
@@ -1226,8 +1236,14 @@ mod tests {
         let scene = Scene::load(&path).unwrap();
         // 37 columns: packets of every width end in a partial packet.
         let settings = Settings { width: 37, height: 21, spp: 3, ..scene.settings.clone() };
-        let job =
-            |precision| Job { scene: &scene, settings: &settings, precision, culling: Culling::Off, progress: &|_| {} };
+        let job = |precision| Job {
+            scene: &scene,
+            settings: &settings,
+            precision,
+            culling: Culling::Off,
+            specialize: true,
+            progress: &|_| {},
+        };
         let (base64, base_counts) = Baseline.render(&job(Precision::F64));
         let mut f32_images = Vec::new();
         for name in ["portable", "avx2", "avx512"] {
