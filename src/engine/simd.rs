@@ -301,6 +301,11 @@ struct Candidates {
     /// Per lane, t plus a lower bound of the distance to every object that
     /// is not a candidate, from the last search through the hierarchy.
     rest: [f64; MAX_LANES],
+    /// A lower bound of the distance from every point of the packet's
+    /// segments to every plane that is not a candidate (+∞ for none), so
+    /// that a search skips the planes (one by one, they took most of a
+    /// render at 100,000 objects).
+    planes_beyond: f64,
     /// Per lane, the index in `list` of the nearest candidate at the last
     /// step (−1 for none).
     leads: [f64; MAX_LANES],
@@ -543,6 +548,8 @@ impl<'a> PacketTracer<'a> {
     #[inline(always)]
     fn fill<L: Packet>(&self, rays: &Rays<L>, cull: Option<f64>, c: &mut Candidates) {
         c.list.clear();
+        c.planes_beyond = f64::INFINITY;
+        let mut planes_beyond = f64::INFINITY;
         match cull {
             None => c.list.extend((0..self.objects.len() as u32).map(|object| Candidate {
                 span: Span::ALWAYS,
@@ -553,9 +560,11 @@ impl<'a> PacketTracer<'a> {
                 let mut consider = inlined(
                     #[inline(always)]
                     |object: u32| {
-                        if let Some(span) = self.bounds[object as usize].span(rays, margin) {
+                        let span = self.bounds[object as usize].span(rays, margin);
+                        if let Some(span) = span {
                             c.list.push(Candidate { span, object, lipschitz: self.lipschitz[object as usize] });
                         }
+                        span.is_some()
                     },
                 );
                 // Planes are unbounded: each is tested, first in scalar
@@ -567,18 +576,26 @@ impl<'a> PacketTracer<'a> {
                     if let Bound::HalfSpace { normal, offset } = self.bounds[object as usize] {
                         // The lowest point of the box above the plane's slab:
                         // no ray comes near the plane.
-                        if normal.dot(centre) - normal.abs().dot(half) - offset > margin {
+                        let lowest = normal.dot(centre) - normal.abs().dot(half) - offset;
+                        if lowest > margin {
+                            planes_beyond = planes_beyond.min(lowest);
                             continue;
                         }
                     }
-                    consider(object);
+                    if !consider(object) {
+                        // No ray passes within the margin of it.
+                        planes_beyond = planes_beyond.min(margin);
+                    }
                 }
                 let slabs = Slabs::new(rays);
                 self.bvh.visit(
                     #[inline(always)]
                     |b| slabs.reach(rays, b, margin),
-                    consider,
+                    |object| {
+                        consider(object);
+                    },
                 );
+                c.planes_beyond = planes_beyond;
                 // Nearest entry first: a step evaluates the list up to the
                 // first object it cannot reach.
                 c.list.sort_unstable_by(|a, b| a.span.enter.total_cmp(&b.span.enter));
@@ -708,6 +725,7 @@ impl<'a> PacketTracer<'a> {
                     break;
                 }
                 searched = true;
+                let planes_beyond = c.planes_beyond;
                 // Every object that may be nearer than the distance so far
                 // becomes a candidate, and the next steps bound it by its
                 // own record. The distance falls as objects are promoted (by
@@ -733,8 +751,12 @@ impl<'a> PacketTracer<'a> {
                         }
                     },
                 );
-                for &object in &self.unbounded {
-                    offer(object);
+                // The planes that are not candidates are at least
+                // `planes_beyond` from every point of the segments.
+                if planes_beyond - self.slack <= L::select(active, reach(), ninf).max_lane() {
+                    for &object in &self.unbounded {
+                        offer(object);
+                    }
                 }
                 self.bvh.visit(
                     #[inline(always)]
