@@ -69,6 +69,8 @@ fn a_tiny_bench_writes_table_csv_and_json() {
     }
     assert!(table.contains("baseline -> simd"), "{table}");
     assert!(table.contains("t1 -> t2"), "{table}");
+    // A ratio names the culling mode it was taken at.
+    assert!(table.contains("simd f64 culling exact: t1 -> t2"), "{table}");
     // Progress goes to stderr, one line per render (16 warm-ups, 32 timed).
     let progress = stderr(&out);
     assert_eq!(progress.lines().filter(|l| l.starts_with("warm-up")).count(), 16, "{progress}");

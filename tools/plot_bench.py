@@ -132,9 +132,12 @@ def time_vs_size(rows, out):
 
 
 def time_vs_objects(rows, out):
+    """Generated scenes (named gen-...) only: a scene file is one point at its
+    own object count and would join the generated series there."""
     by_size = defaultdict(list)
     for row in rows:
-        by_size[f"{row['width']}x{row['height']}"].append(row)
+        if row["scene"].startswith("gen-"):
+            by_size[f"{row['width']}x{row['height']}"].append(row)
     groups = [(s, rs) for s, rs in by_size.items() if len({r["objects"] for r in rs}) > 1]
     objects = lambda r: r["objects"]
     return panels(groups, "time over scene size", "objects in the scene", objects, lambda r: str(r["objects"]), out)

@@ -80,6 +80,8 @@ class PlotBench(unittest.TestCase):
                 for k in (16, 96, 1000):
                     t = k * per_object
                     rows.append([f"gen-k{k}-s96", k, 1000, 500, "simd", "f64", 2, culling, 3, t, t, t, 2, 2600])
+            # A scene file at 96 objects stays out of the series over objects.
+            rows.append(["bench96", 96, 1000, 500, "simd", "f64", 2, "exact", 3, 50.0, 50.0, 50.0, 2, 2600])
             write_csv(tmp / "bench.csv", COLUMNS[:7] + ["culling"] + COLUMNS[7:], rows)
             read = plot_bench.read_rows([tmp / "bench.csv"])
             keys = {plot_bench.series_key(r) for r in read}
@@ -87,6 +89,9 @@ class PlotBench(unittest.TestCase):
             self.assertEqual(plot_bench.label(("simd", "f64", 2, "off")), "simd f64 t2 culling off")
             written = plot_bench.main([str(tmp / "bench.csv"), "--out", str(tmp)])
             self.assertEqual([p.name for p in written], ["time-vs-objects.png"])
+            self.assertEqual(
+                plot_bench.time_vs_objects([r for r in read if r["scene"] == "bench96"], tmp / "x.png"), None
+            )
         # Files from before the culling column: simd ran exact culling.
         old = {"engine": "simd", "precision": "f64", "threads": 1}
         self.assertEqual(plot_bench.series_key(old)[3], "exact")

@@ -142,15 +142,20 @@ pub fn to_table(report: &Report) -> String {
 
 fn ratio_line(r: &Ratio) -> String {
     let (a, b) = (&r.a, &r.b);
+    // The culling mode both share, where the engine has one.
+    let culling =
+        if a.culling == "-" || r.factor == "culling" { String::new() } else { format!(" culling {}", a.culling) };
     let (fixed, from, to) = match r.factor {
         "engine" => (format!("{} t{}", a.precision, a.threads), a.engine.clone(), b.engine.clone()),
-        "precision" => (format!("{} t{}", a.engine, a.threads), a.precision.to_string(), b.precision.to_string()),
+        "precision" => {
+            (format!("{} t{}{culling}", a.engine, a.threads), a.precision.to_string(), b.precision.to_string())
+        }
         "culling" => (
             format!("{} {} t{}", a.engine, a.precision, a.threads),
             format!("culling {}", a.culling),
             format!("culling {}", b.culling),
         ),
-        _ => (format!("{} {}", a.engine, a.precision), format!("t{}", a.threads), format!("t{}", b.threads)),
+        _ => (format!("{} {}{culling}", a.engine, a.precision), format!("t{}", a.threads), format!("t{}", b.threads)),
     };
     let s = &r.speedup;
     format!(
