@@ -84,7 +84,11 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
             if dist < self.eps {
                 return March::Hit { t, id };
             }
-            t += dist;
+            let next = t + dist;
+            if next <= t {
+                c.stalls += 1;
+            }
+            t = next;
             if t > max_t {
                 return March::Miss;
             }
@@ -133,7 +137,11 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
             {
                 vis = vis.min(k * d / t);
             }
-            t += d;
+            let next = t + d;
+            if next <= t {
+                c.stalls += 1;
+            }
+            t = next;
         }
         c.rays_at_step_limit += 1;
         vis

@@ -19,6 +19,11 @@ pub struct Counters {
     pub sdf_evals: u64,
     /// Rays (of any kind) that ran out of steps.
     pub rays_at_step_limit: u64,
+    /// March steps that did not move their ray: `t + d` rounded back to `t`
+    /// (d at least epsilon, so not a hit), the single-precision stall the
+    /// SPHERE authors met. A ray that stalls once stalls until its step
+    /// limit, as nothing else changes.
+    pub stalls: u64,
     /// Pixels with at least one camera ray that ran out of steps.
     pub pixels_at_step_limit: u64,
     /// Floating-point operations, in a build with the `flops` feature
@@ -40,6 +45,7 @@ impl AddAssign for Counters {
         self.steps += o.steps;
         self.sdf_evals += o.sdf_evals;
         self.rays_at_step_limit += o.rays_at_step_limit;
+        self.stalls += o.stalls;
         self.pixels_at_step_limit += o.pixels_at_step_limit;
         self.flops += o.flops;
     }
@@ -67,6 +73,7 @@ impl Stats {
              sdf evaluations: {evals} ({epp:.1} per pixel)\n\
              rays at step limit: {rl}\n\
              pixels at step limit: {pl} of {pixels}\n\
+             stalled steps (t + d == t): {stalls}\n\
              rays per second: {rps:.3e}",
             threads = self.threads,
             p = c.primary_rays,
@@ -78,6 +85,7 @@ impl Stats {
             epp = per(c.sdf_evals, pixels),
             rl = c.rays_at_step_limit,
             pl = c.pixels_at_step_limit,
+            stalls = c.stalls,
             rps = if secs > 0.0 { rays as f64 / secs } else { 0.0 },
         ) + &self.flops_report(pixels)
     }

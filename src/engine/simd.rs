@@ -892,7 +892,9 @@ impl<'a> PacketTracer<'a> {
             hit = hit | arrived;
             id = L::select(arrived, nearest, id);
             active = active & !arrived;
-            t = L::select(active, t + dist, t);
+            let next = t + dist;
+            px.counters.stalls += count::<L>(active & next.le(t));
+            t = L::select(active, next, t);
             active = active & !t.gt(max_t);
         }
         px.counters.sdf_evals += evals.sum() as u64;
@@ -996,7 +998,9 @@ impl<'a> PacketTracer<'a> {
                 let penumbra = active & t.gt(zero);
                 vis = L::select(penumbra, vis.min(k * d / L::select(penumbra, t, one)), vis);
             }
-            t = L::select(active, t + d, t);
+            let next = t + d;
+            px.counters.stalls += count::<L>(active & next.le(t));
+            t = L::select(active, next, t);
         }
         px.counters.sdf_evals += evals.sum() as u64;
         px.counters.rays_at_step_limit += count::<L>(active);
