@@ -15,6 +15,9 @@ pub struct Pixel {
     /// March steps of every ray traced for this pixel (camera, shadow and
     /// reflection rays of all samples).
     pub steps: f32,
+    /// Of those, the steps that did not move their ray (`t + d` rounded
+    /// back to `t`; see `docs/precision.md`).
+    pub stalls: f32,
 }
 
 impl Pixel {
@@ -23,7 +26,14 @@ impl Pixel {
 
 impl Default for Pixel {
     fn default() -> Self {
-        Pixel { rgb: [0.0; 3], depth: f32::INFINITY, normal: [0.0; 3], object_id: Pixel::MISS_ID, steps: 0.0 }
+        Pixel {
+            rgb: [0.0; 3],
+            depth: f32::INFINITY,
+            normal: [0.0; 3],
+            object_id: Pixel::MISS_ID,
+            steps: 0.0,
+            stalls: 0.0,
+        }
     }
 }
 

@@ -257,6 +257,7 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
         let mean = sum * R::of(1.0 / (n * n) as f64);
         out.rgb = [mean.x.to_f64() as f32, mean.y.to_f64() as f32, mean.z.to_f64() as f32];
         out.steps = px.steps as f32;
+        out.stalls = px.stalls as f32;
         px.pixels_at_step_limit += at_limit as u64;
         *c += px;
         out

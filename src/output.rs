@@ -32,7 +32,7 @@ impl Format {
 }
 
 /// EXR channel names of the AOV layers (besides R, G, B).
-pub const EXR_AOV_CHANNELS: [&str; 6] = ["depth", "normal.X", "normal.Y", "normal.Z", "object_id", "steps"];
+pub const EXR_AOV_CHANNELS: [&str; 7] = ["depth", "normal.X", "normal.Y", "normal.Z", "object_id", "steps", "stalls"];
 
 /// Writes `image` to `path` in the format its extension names; `exposure`
 /// applies to the 8-bit formats' tone map (the EXR stores radiance as is).
@@ -92,6 +92,7 @@ fn write_exr(path: &Path, image: &Image) -> Result<()> {
         plane(EXR_AOV_CHANNELS[3], &|p| p.normal[2]),
         plane(EXR_AOV_CHANNELS[4], &|p| p.object_id),
         plane(EXR_AOV_CHANNELS[5], &|p| p.steps),
+        plane(EXR_AOV_CHANNELS[6], &|p| p.stalls),
     ]
     .into_iter()
     .collect();

@@ -54,6 +54,12 @@ fn far_from_the_origin_f32_stalls_and_every_engine_counts_it() {
     .unwrap();
     let settings = Settings { epsilon: 1e-6, max_distance: 2e6, max_steps: 200, ..scene.settings.clone() };
     for e in engine::engines() {
+        // The stalls layer of the image holds every pixel's share.
+        let options = RenderOptions { engine: e.name().into(), precision: Precision::F32, ..RenderOptions::default() };
+        let r = render(&scene, &settings, &options, &|_| {}).unwrap();
+        let per_pixel: f64 = r.image.pixels.iter().map(|p| p.stalls as f64).sum();
+        assert_eq!(per_pixel, r.stats.counters.stalls as f64, "{}: the stalls layer", e.name());
+        assert!(r.image.pixels.iter().all(|p| p.stalls <= p.steps));
         let f32 = counters(&scene, &settings, e.name(), Precision::F32);
         let f64 = counters(&scene, &settings, e.name(), Precision::F64);
         println!(

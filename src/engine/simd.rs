@@ -893,7 +893,7 @@ impl<'a> PacketTracer<'a> {
             id = L::select(arrived, nearest, id);
             active = active & !arrived;
             let next = t + dist;
-            px.counters.stalls += count::<L>(active & next.le(t));
+            px.stalls += L::select(active & next.le(t), one, zero);
             t = L::select(active, next, t);
             active = active & !t.gt(max_t);
         }
@@ -999,7 +999,7 @@ impl<'a> PacketTracer<'a> {
                 vis = L::select(penumbra, vis.min(k * d / L::select(penumbra, t, one)), vis);
             }
             let next = t + d;
-            px.counters.stalls += count::<L>(active & next.le(t));
+            px.stalls += L::select(active & next.le(t), one, zero);
             t = L::select(active, next, t);
         }
         px.counters.sdf_evals += evals.sum() as u64;
@@ -1147,6 +1147,8 @@ struct Surface<L: Packet> {
 /// rest), and the scratch list of objects the current march evaluates.
 struct PacketCounts<'c, L> {
     steps: L,
+    /// Per lane, the steps of `steps` that did not move their ray.
+    stalls: L,
     counters: Counters,
     candidates: &'c mut Candidates,
 }
@@ -1176,7 +1178,12 @@ impl isa::BandKernel for PacketTracer<'_> {
         for x0 in (0..width).step_by(tile_w) {
             let live = L::mask_from_fn(|i| x0 + dx(i) < width && dy(i) < rows);
             let xs = L::from_fn(|i| (x0 + dx(i)) as f64);
-            let mut px = PacketCounts { steps: L::of(0.0), counters: Counters::default(), candidates: &mut candidates };
+            let mut px = PacketCounts {
+                steps: L::of(0.0),
+                stalls: L::of(0.0),
+                counters: Counters::default(),
+                candidates: &mut candidates,
+            };
             let mut sum = Vec3::<L>::zero();
             let mut at_limit = L::mask_from_fn(|_| false);
             let mut aov: Option<(March<L>, Vec3<L>)> = None;
@@ -1222,9 +1229,11 @@ impl isa::BandKernel for PacketTracer<'_> {
                     },
                     object_id: if hit { m.id.lane(i) as f32 } else { Pixel::MISS_ID },
                     steps: px.steps.lane(i) as f32,
+                    stalls: px.stalls.lane(i) as f32,
                 };
             }
             px.counters.steps += px.steps.sum() as u64;
+            px.counters.stalls += px.stalls.sum() as u64;
             px.counters.pixels_at_step_limit += count::<L>(at_limit & live);
             counters += px.counters;
         }

@@ -131,6 +131,18 @@ def cmd_history(args) -> int:
     return track.history(Path(args.metrics), Path(args.plot), log=print)
 
 
+def cmd_heatmap(args) -> int:
+    from . import heatmap
+
+    values = heatmap.layer(args.exr, args.channel)
+    out = args.output or str(Path(args.exr).with_suffix("")) + f".{args.channel}.png"
+    s = heatmap.summary(values)
+    heatmap.draw(values, out, f"{Path(args.exr).name}: {args.channel} (total {s['total']:.0f}, max {s['max']:.0f})")
+    print(f"{args.channel}: {s['nonzero']} of {s['pixels']} pixels nonzero, total {s['total']:.0f}, max {s['max']:.0f}")
+    print(f"wrote {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="sphere-tools",
@@ -205,6 +217,16 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--engines", nargs="+", help="engines (default: every engine `sphere render --help` lists)")
     t.add_argument("--precisions", nargs="+", help="precisions (default: f64 f32)")
     t.set_defaults(func=cmd_track)
+
+    hm = sub.add_parser("heatmap", help="a heatmap PNG of one layer of our EXR (stalls, steps, depth)")
+    hm.description = (
+        "Draw one layer of an EXR written by `sphere render -o X.exr` as a heatmap with a colour bar: `stalls` "
+        "(steps that did not move their ray, docs/precision.md), `steps`, `depth`, ... Prints the layer's total."
+    )
+    hm.add_argument("exr", help="EXR written by sphere render")
+    hm.add_argument("--channel", default="stalls", help="layer to draw (default: stalls)")
+    hm.add_argument("-o", "--output", help="output PNG (default EXR-STEM.CHANNEL.png)")
+    hm.set_defaults(func=cmd_heatmap)
 
     h = sub.add_parser("history", help="plot metrics over commits; exit 1 on a regression")
     h.description = (
