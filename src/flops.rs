@@ -93,6 +93,7 @@ macro_rules! counted {
 
         impl Real for Counted<$t> {
             type Mask = bool;
+            const UNIT_ROUNDOFF: f64 = <$t as Real>::UNIT_ROUNDOFF;
             #[inline(always)]
             fn of(v: f64) -> Self {
                 Counted(<$t as Real>::of(v))

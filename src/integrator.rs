@@ -56,6 +56,8 @@ pub struct Tracer<'a, R: Scalar, S> {
     lights: Vec<(Vec3<R>, Vec3<R>)>,
     camera: Camera,
     eps: R,
+    /// `2u` with the epsilon floor, 0 without (see [`Self::epsilon_at`]).
+    floor: R,
     offset: R,
 }
 
@@ -68,6 +70,7 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
             lights: scene.lights.iter().map(|l| (Vec3::of(l.position), Vec3::of(l.emission))).collect(),
             camera: Camera::new(&scene.camera, settings.rotation_convention, settings.width, settings.height),
             eps: R::of(settings.epsilon),
+            floor: R::of(if settings.epsilon_floor { 2.0 * R::UNIT_ROUNDOFF } else { 0.0 }),
             offset: R::of(settings.epsilon * OFFSET_EPSILONS),
         }
     }
@@ -81,7 +84,7 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
         for _ in 0..self.settings.max_steps {
             let (dist, id) = self.sdf.nearest(&mut cursor, o + d * t, t, c);
             c.steps += 1;
-            if dist < self.eps {
+            if dist < self.epsilon_at(t) {
                 return March::Hit { t, id };
             }
             let next = t + dist;
@@ -95,6 +98,14 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
         }
         c.rays_at_step_limit += 1;
         March::StepLimit
+    }
+
+    /// The hit epsilon at `t`: with the epsilon floor at least the spacing
+    /// of floats at t, so that a step that is not a hit moves the ray (it
+    /// is longer than half that spacing).
+    #[inline(always)]
+    fn epsilon_at(&self, t: R) -> R {
+        self.eps.max(self.floor * t)
     }
 
     /// Unit outward normal of object `id` at `p`: central differences of its
@@ -129,7 +140,7 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
             }
             let (d, _) = self.sdf.nearest(&mut cursor, q + l * t, t, c);
             c.steps += 1;
-            if d < self.eps {
+            if d < self.epsilon_at(t) {
                 return R::of(0.0);
             }
             if let Some(k) = k

@@ -127,6 +127,11 @@ struct RenderArgs {
     /// Hit epsilon.
     #[arg(long)]
     epsilon: Option<f64>,
+    /// Keep the hit epsilon absolute even below the spacing of floats at t:
+    /// steps can then stall (t + d == t), as the SPHERE authors found in f32
+    /// (for studying stalls; see docs/precision.md).
+    #[arg(long)]
+    no_epsilon_floor: bool,
     /// Exposure applied before the tone map of PNG and PPM output.
     #[arg(long)]
     exposure: Option<f64>,
@@ -322,6 +327,9 @@ fn apply_overrides(mut s: Settings, a: &RenderArgs) -> Result<Settings, Error> {
             return Err(usage(format!("--epsilon: must be in (0, 1), got {e}")));
         }
         s.epsilon = e;
+    }
+    if a.no_epsilon_floor {
+        s.epsilon_floor = false;
     }
     if let Some(e) = a.exposure {
         if !(e.is_finite() && e > 0.0) {

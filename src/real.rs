@@ -54,6 +54,10 @@ pub trait Real:
     /// A constant (in every lane). Constants cost no arithmetic.
     fn of(v: f64) -> Self;
 
+    /// Half the spacing of the type's floats at 1 (2^-24 for f32, 2^-53 for
+    /// f64): at t the spacing is at most `2 · UNIT_ROUNDOFF · t`.
+    const UNIT_ROUNDOFF: f64;
+
     fn sqrt(self) -> Self;
     fn abs(self) -> Self;
     fn min(self, other: Self) -> Self;
@@ -100,6 +104,7 @@ pub trait Scalar: Real<Mask = bool> + PartialOrd {
 macro_rules! impl_real_for_float {
     ($t:ty, $name:literal) => {
         impl Real for $t {
+            const UNIT_ROUNDOFF: f64 = <$t>::EPSILON as f64 / 2.0;
             type Mask = bool;
             #[inline(always)]
             fn of(v: f64) -> Self {

@@ -75,6 +75,11 @@ pub struct Settings {
     pub max_distance: f64,
     /// A march stops (counted, shaded as a miss) after this many steps.
     pub max_steps: u32,
+    /// The hit epsilon at t is at least the spacing of floats there (of the
+    /// render's precision, `2 · u · t`), so that a step that is not a hit
+    /// always moves its ray: no stall (docs/precision.md). Off (the study's
+    /// `--no-epsilon-floor`) the epsilon is absolute.
+    pub epsilon_floor: bool,
     pub rotation_convention: RotationConvention,
 }
 
@@ -94,6 +99,7 @@ impl Default for Settings {
             epsilon: 1e-4,
             max_distance: 100.0,
             max_steps: 1000,
+            epsilon_floor: true,
             rotation_convention: RotationConvention::Course,
         }
     }

@@ -39,11 +39,13 @@ fn no_scene_stalls_in_either_precision() {
 }
 
 /// A sphere a million units away, hit epsilon 1e-6: f32's spacing there is
-/// 1/16, so a step shorter than half of it (but not below epsilon) leaves t
-/// where it is, and the ray stalls until the step limit. f64's spacing is
-/// about 1e-10: no stall.
+/// 1/16, so with an absolute epsilon (`epsilon_floor: false`) a step shorter
+/// than half of it (but not below epsilon) leaves t where it is, and the ray
+/// stalls until the step limit. f64's spacing is about 1e-10: no stall. With
+/// the floor (the default) the epsilon at t is at least that spacing, and
+/// nothing stalls in either precision.
 #[test]
-fn far_from_the_origin_f32_stalls_and_every_engine_counts_it() {
+fn far_from_the_origin_f32_stalls_without_the_epsilon_floor() {
     let scene = Scene::from_json(
         r#"{"camera": {"fov": 40, "position": [0, 0, 0]},
             "pointlight": {"position": [0, 0, 0], "emission": [1, 1, 1]},
@@ -52,26 +54,56 @@ fn far_from_the_origin_f32_stalls_and_every_engine_counts_it() {
         "far",
     )
     .unwrap();
-    let settings = Settings { epsilon: 1e-6, max_distance: 2e6, max_steps: 200, ..scene.settings.clone() };
+    let floored = Settings { epsilon: 1e-6, max_distance: 2e6, max_steps: 200, ..scene.settings.clone() };
+    assert!(floored.epsilon_floor, "the floor is the default");
+    let absolute = Settings { epsilon_floor: false, ..floored.clone() };
     for e in engine::engines() {
         // The stalls layer of the image holds every pixel's share.
         let options = RenderOptions { engine: e.name().into(), precision: Precision::F32, ..RenderOptions::default() };
-        let r = render(&scene, &settings, &options, &|_| {}).unwrap();
+        let r = render(&scene, &absolute, &options, &|_| {}).unwrap();
         let per_pixel: f64 = r.image.pixels.iter().map(|p| p.stalls as f64).sum();
         assert_eq!(per_pixel, r.stats.counters.stalls as f64, "{}: the stalls layer", e.name());
         assert!(r.image.pixels.iter().all(|p| p.stalls <= p.steps));
-        let f32 = counters(&scene, &settings, e.name(), Precision::F32);
-        let f64 = counters(&scene, &settings, e.name(), Precision::F64);
+        let f32 = counters(&scene, &absolute, e.name(), Precision::F32);
+        let f64 = counters(&scene, &absolute, e.name(), Precision::F64);
+        let fixed = counters(&scene, &floored, e.name(), Precision::F32);
         println!(
-            "{}: f32 {} stalls, {} rays at the step limit; f64 {} stalls",
+            "{}: absolute epsilon: f32 {} stalls, {} rays at the step limit; f64 {} stalls; with the floor: f32 {} stalls, {} at the limit",
             e.name(),
             f32.stalls,
             f32.rays_at_step_limit,
-            f64.stalls
+            f64.stalls,
+            fixed.stalls,
+            fixed.rays_at_step_limit
         );
         assert!(f32.stalls > 0, "{}: no f32 stall counted", e.name());
         assert!(f32.rays_at_step_limit > 0, "{}: stalled rays end at the step limit", e.name());
         assert!(f32.stalls <= f32.steps);
         assert_eq!(f64.stalls, 0, "{}: f64 stalled", e.name());
+        assert_eq!(fixed.stalls, 0, "{}: f32 stalled with the epsilon floor", e.name());
+        assert_eq!(fixed.rays_at_step_limit, 0, "{}: f32 at the step limit with the epsilon floor", e.name());
     }
+}
+
+/// The SPHERE authors' failure on a scene of ours: the showcase in f32 with
+/// the hit epsilon lowered to 1e-7, below the spacing of floats at the
+/// scene's distances. With an absolute epsilon most camera rays stall (at
+/// 320x180: 38,142 of 57,600 pixels at the step limit); with the floor none.
+#[test]
+fn the_showcase_stalls_at_a_tiny_absolute_epsilon_in_f32_only() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/showcase.json");
+    let scene = Scene::load(&path).unwrap();
+    let floored = Settings { width: 64, height: 36, spp: 1, epsilon: 1e-7, ..scene.settings.clone() };
+    let absolute = Settings { epsilon_floor: false, ..floored.clone() };
+    let f32 = counters(&scene, &absolute, "simd", Precision::F32);
+    let f64 = counters(&scene, &absolute, "simd", Precision::F64);
+    let fixed = counters(&scene, &floored, "simd", Precision::F32);
+    println!(
+        "absolute: f32 {} stalls, {} pixels at the limit; f64 {}; floor: f32 {}",
+        f32.stalls, f32.pixels_at_step_limit, f64.stalls, fixed.stalls
+    );
+    assert!(f32.pixels_at_step_limit > 64 * 36 / 4, "{} pixels at the step limit", f32.pixels_at_step_limit);
+    assert!(f32.stalls > 0);
+    assert_eq!(f64.stalls, 0);
+    assert_eq!(fixed.stalls, 0);
 }

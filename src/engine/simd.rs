@@ -873,6 +873,8 @@ impl<'a> PacketTracer<'a> {
     #[inline(always)]
     fn march_in<L: Packet>(&self, o: Vec3<L>, d: Vec3<L>, mut active: L::Mask, px: &mut PacketCounts<L>) -> March<L> {
         let eps = L::of(self.settings.epsilon);
+        // The epsilon floor (see `Settings::epsilon_floor`).
+        let floor = L::of(if self.settings.epsilon_floor { 2.0 * L::UNIT_ROUNDOFF } else { 0.0 });
         let max_t = L::of(self.settings.max_distance);
         let (zero, one) = (L::of(0.0), L::of(1.0));
         let c = &mut *px.candidates;
@@ -888,7 +890,7 @@ impl<'a> PacketTracer<'a> {
             let (dist, nearest, n) = self.nearest(o + d * t, d, t, active, c);
             px.steps += L::select(active, one, zero);
             evals += L::select(active, L::of(n as f64), zero);
-            let arrived = active & dist.lt(eps);
+            let arrived = active & dist.lt(eps.max(floor * t));
             hit = hit | arrived;
             id = L::select(arrived, nearest, id);
             active = active & !arrived;
@@ -969,6 +971,8 @@ impl<'a> PacketTracer<'a> {
         };
         px.counters.shadow_rays += count::<L>(active);
         let eps = L::of(self.settings.epsilon);
+        // The epsilon floor (see `Settings::epsilon_floor`).
+        let floor = L::of(if self.settings.epsilon_floor { 2.0 * L::UNIT_ROUNDOFF } else { 0.0 });
         // A soft shadow darkens by k·d/t wherever an object passes within
         // d < t/k of the ray, hit or not: with soft shadows every object
         // within dist/k of the segment counts.
@@ -991,7 +995,7 @@ impl<'a> PacketTracer<'a> {
             let (d, _, n) = self.nearest(q + l * t, l, t, active, c);
             px.steps += L::select(active, one, zero);
             evals += L::select(active, L::of(n as f64), zero);
-            let blocked = active & d.lt(eps);
+            let blocked = active & d.lt(eps.max(floor * t));
             vis = L::select(blocked, zero, vis);
             active = active & !blocked;
             if let Some(k) = k {

@@ -141,6 +141,7 @@ macro_rules! lanes_impl {
 
         impl<const N: usize> Real for Lanes<$t, N> {
             type Mask = LaneMask<$m, N>;
+            const UNIT_ROUNDOFF: f64 = <$t as Real>::UNIT_ROUNDOFF;
             #[inline(always)]
             fn of(v: f64) -> Self {
                 Lanes([v as $t; N])

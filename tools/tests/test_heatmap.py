@@ -7,7 +7,8 @@ import pytest
 
 from sphere_tools import cli, exr, ours
 
-# The scene of tests/stalls.rs: a sphere a million units away, hit epsilon 1e-6, where f32 steps stall.
+# The scene of tests/stalls.rs: a sphere a million units away, hit epsilon 1e-6, where f32 steps stall when the
+# epsilon is kept absolute (--no-epsilon-floor).
 FAR = {
     "camera": {"fov": 40, "position": [0, 0, 0]},
     "pointlight": {"position": [0, 0, 0], "emission": [1, 1, 1]},
@@ -36,9 +37,13 @@ def test_heatmap_of_a_render_that_stalls(sphere_bin, tmp_path, capsys):
     scene.write_text(json.dumps(FAR))
     for precision in ("f32", "f64"):
         image = tmp_path / f"far-{precision}.exr"
-        ours.render(scene, image, engine="simd", precision=precision)
+        ours.render(scene, image, engine="simd", precision=precision, extra=("--no-epsilon-floor",))
         total = exr.read(image)["stalls"].sum()
         assert (total > 0) == (precision == "f32"), (precision, total)
         assert cli.main(["heatmap", str(image), "-o", str(tmp_path / f"{precision}.png")]) == 0
     assert (tmp_path / "f32.png").stat().st_size > 0
     assert "stalls: " in capsys.readouterr().out
+    # With the epsilon floor (the default) nothing stalls.
+    floored = tmp_path / "far-floor.exr"
+    ours.render(scene, floored, engine="simd", precision="f32")
+    assert exr.read(floored)["stalls"].sum() == 0
