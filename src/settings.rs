@@ -113,8 +113,9 @@ pub mod limits {
     pub const MAX_SPP: u32 = 64;
     pub const MAX_DEPTH: u32 = 64;
     pub const MAX_STEPS: u32 = 10_000_000;
-    /// Bytes the image buffers of one pixel take (see `film.rs`).
-    pub const BYTES_PER_PIXEL: u64 = 4 * 9;
+    /// Bytes the image buffers of one pixel take: the film's pixel, so that
+    /// a new layer is counted.
+    pub const BYTES_PER_PIXEL: u64 = std::mem::size_of::<crate::film::Pixel>() as u64;
 }
 
 impl Settings {

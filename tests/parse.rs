@@ -175,7 +175,7 @@ fn bad_render_settings() {
     assert_eq!(with(r#"{"width": 0}"#), "test.json: render.width: must be in 1..=32768, got 0");
     assert_eq!(with(r#"{"height": 40000}"#), "test.json: render.height: must be in 1..=32768, got 40000");
     let e = with(r#"{"width": 32768, "height": 32768}"#);
-    assert!(e.starts_with("test.json: render: 32768x32768 needs 36.0 GiB"), "{e}");
+    assert!(e.starts_with("test.json: render: 32768x32768 needs 40.0 GiB"), "{e}");
     assert_eq!(with(r#"{"spp": 0}"#), "test.json: render.spp: must be in 1..=64, got 0");
     assert!(with(r#"{"shadows": "fuzzy"}"#).starts_with("test.json: render.shadows: unknown shadows \"fuzzy\""));
     assert!(with(r#"{"soft_k": 4}"#).starts_with("test.json: render.soft_k: only applies"));
