@@ -70,7 +70,7 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
             lights: scene.lights.iter().map(|l| (Vec3::of(l.position), Vec3::of(l.emission))).collect(),
             camera: Camera::new(&scene.camera, settings.rotation_convention, settings.width, settings.height),
             eps: R::of(settings.epsilon),
-            floor: R::of(if settings.epsilon_floor { 2.0 * R::UNIT_ROUNDOFF } else { 0.0 }),
+            floor: R::of(settings.epsilon_floor_slope(R::UNIT_ROUNDOFF)),
             offset: R::of(settings.epsilon * OFFSET_EPSILONS),
         }
     }

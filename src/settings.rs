@@ -123,6 +123,14 @@ impl Settings {
     pub fn samples_per_pixel(&self) -> u32 {
         self.spp * self.spp
     }
+
+    /// The slope in t of the hit epsilon's floor for a number type of unit
+    /// roundoff `u` (`Real::UNIT_ROUNDOFF`): the epsilon at t is
+    /// `max(epsilon, slope · t)`, with slope `2u` (the spacing of floats at
+    /// t is at most `2u · t`), or 0 without the floor.
+    pub fn epsilon_floor_slope(&self, unit_roundoff: f64) -> f64 {
+        if self.epsilon_floor { 2.0 * unit_roundoff } else { 0.0 }
+    }
 }
 
 /// Checks a resolution before anything is allocated for it: each side in

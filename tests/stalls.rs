@@ -64,7 +64,7 @@ fn far_from_the_origin_f32_stalls_without_the_epsilon_floor() {
         let per_pixel: f64 = r.image.pixels.iter().map(|p| p.stalls as f64).sum();
         assert_eq!(per_pixel, r.stats.counters.stalls as f64, "{}: the stalls layer", e.name());
         assert!(r.image.pixels.iter().all(|p| p.stalls <= p.steps));
-        let f32 = counters(&scene, &absolute, e.name(), Precision::F32);
+        let f32 = r.stats.counters;
         let f64 = counters(&scene, &absolute, e.name(), Precision::F64);
         let fixed = counters(&scene, &floored, e.name(), Precision::F32);
         println!(

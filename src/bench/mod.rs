@@ -78,11 +78,6 @@ pub struct Config {
     pub culling: &'static str,
 }
 
-/// Whether `engine` skips objects by bounds (and so takes `--culling`).
-pub fn culls(engine: &str) -> bool {
-    engine == "simd"
-}
-
 impl Config {
     pub fn label(&self) -> String {
         let culling = if self.culling == "-" { String::new() } else { format!(" culling {}", self.culling) };
@@ -240,11 +235,9 @@ impl Plan {
                 for &threads in &self.threads {
                     for &precision in &self.precisions {
                         for engine in &self.engines {
-                            let cullings: Vec<&'static str> = if culls(engine) {
-                                self.cullings.iter().map(|c| c.name()).collect()
-                            } else {
-                                vec!["-"]
-                            };
+                            let culls = engine::by_name(engine).is_ok_and(|e| e.culls());
+                            let cullings: Vec<&'static str> =
+                                if culls { self.cullings.iter().map(|c| c.name()).collect() } else { vec!["-"] };
                             for culling in cullings {
                                 let unculled = culling == "-" || culling == "off";
                                 if unculled && self.max_objects_unculled.is_some_and(|m| s.scene.objects.len() > m) {

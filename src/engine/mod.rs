@@ -110,6 +110,11 @@ pub trait Engine: Sync {
     fn name(&self) -> &'static str;
     /// One line for `--help`.
     fn summary(&self) -> &'static str;
+    /// Whether it skips objects by their bounds, and so takes a
+    /// [`Culling`] mode (the scalar engines evaluate what they need).
+    fn culls(&self) -> bool {
+        false
+    }
     /// Renders on the current rayon thread pool.
     fn render(&self, job: &Job) -> (Image, Counters);
 }

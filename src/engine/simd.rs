@@ -42,6 +42,10 @@ impl Engine for Simd {
         "packets of rays on SIMD lanes (AVX-512, AVX2 or portable, chosen at run time)"
     }
 
+    fn culls(&self) -> bool {
+        true
+    }
+
     fn render(&self, job: &Job) -> (Image, Counters) {
         render_with(job, Isa::choose())
     }
@@ -548,7 +552,6 @@ impl<'a> PacketTracer<'a> {
     #[inline(always)]
     fn fill<L: Packet>(&self, rays: &Rays<L>, cull: Option<f64>, c: &mut Candidates) {
         c.list.clear();
-        c.planes_beyond = f64::INFINITY;
         let mut planes_beyond = f64::INFINITY;
         match cull {
             None => c.list.extend((0..self.objects.len() as u32).map(|object| Candidate {
@@ -595,12 +598,12 @@ impl<'a> PacketTracer<'a> {
                         consider(object);
                     },
                 );
-                c.planes_beyond = planes_beyond;
                 // Nearest entry first: a step evaluates the list up to the
                 // first object it cannot reach.
                 c.list.sort_unstable_by(|a, b| a.span.enter.total_cmp(&b.span.enter));
             }
         }
+        c.planes_beyond = planes_beyond;
     }
 
     /// Distance to the scene and the nearest object's id (−1 for none), per
@@ -874,7 +877,7 @@ impl<'a> PacketTracer<'a> {
     fn march_in<L: Packet>(&self, o: Vec3<L>, d: Vec3<L>, mut active: L::Mask, px: &mut PacketCounts<L>) -> March<L> {
         let eps = L::of(self.settings.epsilon);
         // The epsilon floor (see `Settings::epsilon_floor`).
-        let floor = L::of(if self.settings.epsilon_floor { 2.0 * L::UNIT_ROUNDOFF } else { 0.0 });
+        let floor = L::of(self.settings.epsilon_floor_slope(L::UNIT_ROUNDOFF));
         let max_t = L::of(self.settings.max_distance);
         let (zero, one) = (L::of(0.0), L::of(1.0));
         let c = &mut *px.candidates;
@@ -972,7 +975,7 @@ impl<'a> PacketTracer<'a> {
         px.counters.shadow_rays += count::<L>(active);
         let eps = L::of(self.settings.epsilon);
         // The epsilon floor (see `Settings::epsilon_floor`).
-        let floor = L::of(if self.settings.epsilon_floor { 2.0 * L::UNIT_ROUNDOFF } else { 0.0 });
+        let floor = L::of(self.settings.epsilon_floor_slope(L::UNIT_ROUNDOFF));
         // A soft shadow darkens by k·d/t wherever an object passes within
         // d < t/k of the ray, hit or not: with soft shadows every object
         // within dist/k of the segment counts.
@@ -1032,6 +1035,8 @@ impl<'a> PacketTracer<'a> {
         let v = -d;
         let q = p + n * L::of(s.epsilon * OFFSET_EPSILONS);
         let mut color = albedo * L::of(s.ambient);
+        // Specialized, a zero specular term (and its power) is left out.
+        let specular = (s.specular != 0.0 || !self.specialize).then(|| L::of(s.specular));
         for &(light_pos, emission) in &self.lights {
             let to_light = Vec3::of(light_pos) - p;
             let r = to_light.length();
@@ -1046,7 +1051,6 @@ impl<'a> PacketTracer<'a> {
             let dist_q = to_light_q.length();
             let vis = self.visibility(q, to_light_q * (L::of(1.0) / dist_q), dist_q, lit, px);
             let lit = lit & vis.gt(zero);
-            let specular = (s.specular != 0.0 || !self.specialize).then(|| L::of(s.specular));
             let response = shading::phong(n, l, v, albedo, specular, shininess);
             let add = Vec3::of(emission).mul_elem(response) * (shading::falloff(s.falloff, r) * vis);
             color = Vec3::select(lit, color + add, color);
