@@ -70,7 +70,7 @@ pub fn describe(scene: &Scene) -> String {
     specialization(scene, &counts, &mut out);
     let _ = writeln!(
         out,
-        "render: {}x{}, spp {}x{}, falloff {}, rotation convention {}, epsilon {}, max distance {}, max steps {}",
+        "render: {}x{}, spp {}x{}, falloff {}, rotation convention {}, epsilon {}, max distance {}, max steps {}, stepping {}",
         s.width,
         s.height,
         s.spp,
@@ -79,7 +79,8 @@ pub fn describe(scene: &Scene) -> String {
         s.rotation_convention.name(),
         s.epsilon,
         s.max_distance,
-        s.max_steps
+        s.max_steps,
+        s.stepping.name()
     );
     out
 }

@@ -12,6 +12,7 @@ use crate::scene::{Material, Scene};
 use crate::settings::{Settings, Shadows};
 use crate::shading;
 use crate::stats::Counters;
+use crate::stepping::Stepper;
 use crate::vector::Vec3;
 
 /// The distance to a whole scene, as an engine chooses to compute it.
@@ -33,9 +34,7 @@ pub trait SceneSdf<R: Real>: Sync {
     fn object(&self, id: usize, p: Vec3<R>) -> R;
 }
 
-/// Shadow and reflection rays start this many hit epsilons off the surface,
-/// along the normal, so that they do not hit it again at once.
-pub const OFFSET_EPSILONS: f64 = 10.0;
+pub use crate::stepping::OFFSET_EPSILONS;
 
 /// How a march ended.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -55,44 +54,42 @@ pub struct Tracer<'a, R: Scalar, S> {
     materials: Vec<Material>,
     lights: Vec<(Vec3<R>, Vec3<R>)>,
     camera: Camera,
-    eps: R,
-    /// `2u` with the epsilon floor, 0 without (see [`Self::epsilon_at`]).
-    floor: R,
-    offset: R,
+    stepper: Stepper<R>,
+    /// The stepper of shadow rays (see [`crate::stepping::Stepping::for_shadows`]).
+    shadow_stepper: Stepper<R>,
 }
 
 impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
     pub fn new(scene: &Scene, settings: &'a Settings, sdf: &'a S) -> Self {
+        let stepping = settings.stepping.for_scene(scene);
         Tracer {
             sdf,
             settings,
             materials: scene.objects.iter().map(|o| o.material.clone()).collect(),
             lights: scene.lights.iter().map(|l| (Vec3::of(l.position), Vec3::of(l.emission))).collect(),
             camera: Camera::new(&scene.camera, settings.rotation_convention, settings.width, settings.height),
-            eps: R::of(settings.epsilon),
-            floor: R::of(settings.epsilon_floor_slope(R::UNIT_ROUNDOFF)),
-            offset: R::of(settings.epsilon * OFFSET_EPSILONS),
+            stepper: Stepper::new(&stepping, settings.epsilon),
+            shadow_stepper: Stepper::new(&stepping.for_shadows(settings.shadows), settings.epsilon),
         }
     }
 
-    /// Sphere tracing (Hart 1996): from t = 0, step by the scene distance at
-    /// o + t·d (computed from t, never accumulated) until it falls below
-    /// epsilon, t exceeds `max_t`, or the step budget runs out.
+    /// Sphere tracing (Hart 1996): from t = 0, step by the scene distance
+    /// (by the rule of [`Settings::stepping`]) until it falls below epsilon,
+    /// t exceeds `max_t`, or the step budget runs out.
     pub fn march(&self, o: Vec3<R>, d: Vec3<R>, max_t: R, from_camera: bool, c: &mut Counters) -> March<R> {
         let mut cursor = self.sdf.start(from_camera);
-        let mut t = R::of(0.0);
+        let st = &self.stepper;
+        let mut walk = st.start(o);
         for _ in 0..self.settings.max_steps {
-            let (dist, id) = self.sdf.nearest(&mut cursor, o + d * t, t, c);
+            let t = walk.t;
+            let (dist, id) = self.sdf.nearest(&mut cursor, walk.point(st, o, d), t, c);
             c.steps += 1;
-            if dist < self.epsilon_at(t) {
+            let step = walk.advance(st, d, dist, max_t, true);
+            if step.hit {
                 return March::Hit { t, id };
             }
-            let next = t + dist;
-            if next <= t {
-                c.stalls += 1;
-            }
-            t = next;
-            if t > max_t {
+            c.stalls += step.stalled as u64;
+            if walk.t > max_t {
                 return March::Miss;
             }
         }
@@ -100,18 +97,11 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
         March::StepLimit
     }
 
-    /// The hit epsilon at `t`: with the epsilon floor at least the spacing
-    /// of floats at t, so that a step that is not a hit moves the ray (it
-    /// is longer than half that spacing).
-    #[inline(always)]
-    fn epsilon_at(&self, t: R) -> R {
-        self.eps.max(self.floor * t)
-    }
-
     /// Unit outward normal of object `id` at `p`: central differences of its
-    /// SDF with step h = epsilon.
+    /// SDF with step h = epsilon (with the epsilon floor, at least a few
+    /// hundred roundoffs of |p|: [`Stepper::normal_step`]).
     pub fn normal(&self, id: usize, p: Vec3<R>, c: &mut Counters) -> Vec3<R> {
-        let h = self.eps;
+        let h = self.stepper.normal_step(p);
         let f = |q: Vec3<R>| self.sdf.object(id, q);
         let dx = Vec3::new(h, R::of(0.0), R::of(0.0));
         let dy = Vec3::new(R::of(0.0), h, R::of(0.0));
@@ -132,27 +122,27 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
         };
         c.shadow_rays += 1;
         let mut cursor = self.sdf.start(false);
-        let mut t = R::of(0.0);
+        let st = &self.shadow_stepper;
+        let mut walk = st.start(q);
         let mut vis = R::of(1.0);
         for _ in 0..self.settings.max_steps {
+            let t = walk.t;
             if t >= dist {
                 return vis;
             }
-            let (d, _) = self.sdf.nearest(&mut cursor, q + l * t, t, c);
+            let (d, _) = self.sdf.nearest(&mut cursor, walk.point(st, q, l), t, c);
             c.steps += 1;
-            if d < self.epsilon_at(t) {
+            let step = walk.advance(st, l, d, dist, true);
+            if step.hit {
                 return R::of(0.0);
             }
+            c.stalls += step.stalled as u64;
             if let Some(k) = k
                 && t > R::of(0.0)
+                && !step.back
             {
                 vis = vis.min(k * d / t);
             }
-            let next = t + d;
-            if next <= t {
-                c.stalls += 1;
-            }
-            t = next;
         }
         c.rays_at_step_limit += 1;
         vis
@@ -183,7 +173,7 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
         let material = &self.materials[id];
         let albedo = Vec3::of(material.color);
         let v = -d;
-        let q = p + n * self.offset;
+        let q = p + n * self.stepper.offset(p);
         let mut color = albedo * R::of(s.ambient);
         for &(light_pos, emission) in &self.lights {
             let to_light = light_pos - p;

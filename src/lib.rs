@@ -31,6 +31,7 @@ pub mod settings;
 pub mod shading;
 pub mod simd;
 pub mod stats;
+pub mod stepping;
 pub mod vector;
 
 pub use engine::{Precision, Render, RenderOptions, render};

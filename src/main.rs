@@ -7,6 +7,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use sphere::engine::{self, Culling, Precision, RenderOptions};
 use sphere::rotation::RotationConvention;
 use sphere::settings::{self, Shadows, limits};
+use sphere::stepping::Stepping;
 use sphere::{Error, Scene, Settings, output};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -132,6 +133,16 @@ struct RenderArgs {
     /// (for studying stalls; see docs/precision.md).
     #[arg(long)]
     no_epsilon_floor: bool,
+    /// How marches step: naive (p += s·d, absolute epsilon: the SPHERE
+    /// tracer), plain (p = o + t·d), floor (the default: plain with the
+    /// epsilon floor), min-step (plain, steps of at least a few ulps of t),
+    /// relaxed (floor with over-relaxed steps, ω = 1.6). See docs/precision.md.
+    #[arg(long, value_name = "MODE")]
+    stepping: Option<String>,
+    /// Over-relaxation ω in [1, 2) (Keinert et al. 2014), with the rest of
+    /// the chosen stepping mode.
+    #[arg(long, value_name = "OMEGA")]
+    relaxation: Option<f64>,
     /// Exposure applied before the tone map of PNG and PPM output.
     #[arg(long)]
     exposure: Option<f64>,
@@ -328,9 +339,19 @@ fn apply_overrides(mut s: Settings, a: &RenderArgs) -> Result<Settings, Error> {
         }
         s.epsilon = e;
     }
-    if a.no_epsilon_floor {
-        s.epsilon_floor = false;
+    if let Some(name) = &a.stepping {
+        s.stepping = Stepping::from_name(name).ok_or_else(|| {
+            let names: Vec<_> = Stepping::PRESETS.iter().map(|(n, _)| *n).collect();
+            usage(format!("--stepping: unknown mode '{name}' (expected one of: {})", names.join(", ")))
+        })?;
     }
+    if let Some(w) = a.relaxation {
+        s.stepping.relaxation = w;
+    }
+    if a.no_epsilon_floor {
+        s.stepping.epsilon_floor = false;
+    }
+    s.stepping.check().map_err(|e| usage(format!("--stepping/--relaxation: {e}")))?;
     if let Some(e) = a.exposure {
         if !(e.is_finite() && e > 0.0) {
             return Err(usage(format!("--exposure: must be > 0, got {e}")));

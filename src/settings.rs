@@ -2,6 +2,7 @@
 //! documented defaults, which command-line flags may override.
 
 use crate::rotation::RotationConvention;
+use crate::stepping::Stepping;
 
 /// How shadow rays are traced.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -75,11 +76,9 @@ pub struct Settings {
     pub max_distance: f64,
     /// A march stops (counted, shaded as a miss) after this many steps.
     pub max_steps: u32,
-    /// The hit epsilon at t is at least the spacing of floats there (of the
-    /// render's precision, `2 · u · t`), so that a step that is not a hit
-    /// always moves its ray: no stall (docs/precision.md). Off (the study's
-    /// `--no-epsilon-floor`) the epsilon is absolute.
-    pub epsilon_floor: bool,
+    /// How a march steps: the step rule and the mitigations of stalls in
+    /// single precision (`--stepping`; docs/precision.md).
+    pub stepping: Stepping,
     pub rotation_convention: RotationConvention,
 }
 
@@ -99,7 +98,7 @@ impl Default for Settings {
             epsilon: 1e-4,
             max_distance: 100.0,
             max_steps: 1000,
-            epsilon_floor: true,
+            stepping: Stepping::FLOOR,
             rotation_convention: RotationConvention::Course,
         }
     }
@@ -122,14 +121,6 @@ impl Settings {
     /// Total samples per pixel.
     pub fn samples_per_pixel(&self) -> u32 {
         self.spp * self.spp
-    }
-
-    /// The slope in t of the hit epsilon's floor for a number type of unit
-    /// roundoff `u` (`Real::UNIT_ROUNDOFF`): the epsilon at t is
-    /// `max(epsilon, slope · t)`, with slope `2u` (the spacing of floats at
-    /// t is at most `2u · t`), or 0 without the floor.
-    pub fn epsilon_floor_slope(&self, unit_roundoff: f64) -> f64 {
-        if self.epsilon_floor { 2.0 * unit_roundoff } else { 0.0 }
     }
 }
 

@@ -73,7 +73,7 @@ impl Stats {
              sdf evaluations: {evals} ({epp:.1} per pixel)\n\
              rays at step limit: {rl}\n\
              pixels at step limit: {pl} of {pixels}\n\
-             stalled steps (t + d == t): {stalls}\n\
+             stalled steps (the ray did not move): {stalls}\n\
              rays per second: {rps:.3e}",
             threads = self.threads,
             p = c.primary_rays,

@@ -55,8 +55,8 @@ fn far_from_the_origin_f32_stalls_without_the_epsilon_floor() {
     )
     .unwrap();
     let floored = Settings { epsilon: 1e-6, max_distance: 2e6, max_steps: 200, ..scene.settings.clone() };
-    assert!(floored.epsilon_floor, "the floor is the default");
-    let absolute = Settings { epsilon_floor: false, ..floored.clone() };
+    assert!(floored.stepping.epsilon_floor, "the floor is the default");
+    let absolute = Settings { stepping: sphere::stepping::Stepping::PLAIN, ..floored.clone() };
     for e in engine::engines() {
         // The stalls layer of the image holds every pixel's share.
         let options = RenderOptions { engine: e.name().into(), precision: Precision::F32, ..RenderOptions::default() };
@@ -94,7 +94,7 @@ fn the_showcase_stalls_at_a_tiny_absolute_epsilon_in_f32_only() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/showcase.json");
     let scene = Scene::load(&path).unwrap();
     let floored = Settings { width: 64, height: 36, spp: 1, epsilon: 1e-7, ..scene.settings.clone() };
-    let absolute = Settings { epsilon_floor: false, ..floored.clone() };
+    let absolute = Settings { stepping: sphere::stepping::Stepping::PLAIN, ..floored.clone() };
     let f32 = counters(&scene, &absolute, "simd", Precision::F32);
     let f64 = counters(&scene, &absolute, "simd", Precision::F64);
     let fixed = counters(&scene, &floored, "simd", Precision::F32);

@@ -110,8 +110,9 @@ impl<R: Scalar> SceneSdf<R> for CachedScene<R> {
         if cache.valid {
             let d = self.objects[cache.closest].distance(p);
             c.sdf_evals += 1;
-            // Every other object is at least second − (t − t_full) away.
-            if d < cache.second - (t - cache.t_full) {
+            // Every other object is at least second − |t − t_full| away
+            // (t falls back after an over-relaxed step that overshot).
+            if d < cache.second - (t - cache.t_full).abs() {
                 return (d, cache.closest);
             }
         }

@@ -28,6 +28,7 @@ use crate::settings::{Settings, Shadows};
 use crate::shading;
 use crate::simd::{Isa, Packet, isa};
 use crate::stats::Counters;
+use crate::stepping::{Stepper, Stepping};
 use crate::vector::Vec3;
 use glam::DVec3;
 
@@ -417,6 +418,15 @@ impl Candidates {
         self.lines.push(Record::UNSEEN.line);
     }
 
+    /// Forgets every lower bound in t: they hold only for t at or after
+    /// the point they were made at, and a relaxed step that overshot sends
+    /// its lanes back.
+    fn rewind(&mut self) {
+        self.records.fill(Record::UNSEEN);
+        self.lines.fill(Record::UNSEEN.line);
+        self.rest = [f64::NEG_INFINITY; MAX_LANES];
+    }
+
     fn is_candidate(&self, object: u32) -> bool {
         self.stamp[object as usize] == self.march
     }
@@ -466,6 +476,10 @@ pub(crate) struct PacketTracer<'a> {
     /// [`PacketTracer::nearest`]): with bounded culling, unless shadows are
     /// soft.
     bounded: bool,
+    /// The step rule of camera and reflection rays, and of shadow rays (see
+    /// [`Stepping::for_scene`] and [`Stepping::for_shadows`]).
+    stepping: Stepping,
+    shadow_stepping: Stepping,
 }
 
 impl<'a> PacketTracer<'a> {
@@ -494,6 +508,8 @@ impl<'a> PacketTracer<'a> {
             },
             slack,
             bounded: culling == Culling::Bounded && !matches!(settings.shadows, Shadows::Soft { .. }),
+            stepping: settings.stepping.for_scene(scene),
+            shadow_stepping: settings.stepping.for_scene(scene).for_shadows(settings.shadows),
             settings,
             bounds,
             lipschitz: objects.iter().map(|o| !matches!(o.shape, Shape::Mandelbulb(_))).collect(),
@@ -617,7 +633,8 @@ impl<'a> PacketTracer<'a> {
     /// with soft shadows: they sample the distance at every step of a shadow
     /// ray, from where the camera ray stopped, and both move with the steps
     /// (measured: 0.14% of the soft_shadows scene's pixels then moved by more
-    /// than 1/255, in its penumbrae).
+    /// than 1/255, in its penumbrae). With over-relaxed stepping a step can
+    /// be ω times the distance, and so is the reach.
     #[inline(always)]
     fn nearest<L: Packet>(&self, p: Vec3<L>, dir: Vec3<L>, t: L, active: L::Mask, c: &mut Candidates) -> (L, L, u32) {
         if self.culling == Culling::Exact {
@@ -628,6 +645,7 @@ impl<'a> PacketTracer<'a> {
         let (inf, ninf) = (L::of(f64::INFINITY), L::of(f64::NEG_INFINITY));
         let behind = if bounded { L::select(active, t, inf).min_lane() } else { f64::NEG_INFINITY };
         let mut reach = f64::INFINITY;
+        let omega = L::of(self.stepping.relaxation.max(self.shadow_stepping.relaxation));
         for (slot, cand) in c.list.iter().enumerate() {
             if cand.span.enter > reach {
                 break;
@@ -637,7 +655,7 @@ impl<'a> PacketTracer<'a> {
             }
             near.offer(cand.object, slot, self.objects[cand.object as usize].distance(p));
             if bounded {
-                reach = L::select(active, t + near.best, ninf).max_lane();
+                reach = L::select(active, t + near.best * omega, ninf).max_lane();
             }
         }
         (near.best, near.id, near.evaluated)
@@ -875,14 +893,13 @@ impl<'a> PacketTracer<'a> {
 
     #[inline(always)]
     fn march_in<L: Packet>(&self, o: Vec3<L>, d: Vec3<L>, mut active: L::Mask, px: &mut PacketCounts<L>) -> March<L> {
-        let eps = L::of(self.settings.epsilon);
-        // The epsilon floor (see `Settings::epsilon_floor`).
-        let floor = L::of(self.settings.epsilon_floor_slope(L::UNIT_ROUNDOFF));
+        let st = Stepper::<L>::new(&self.stepping, self.settings.epsilon);
         let max_t = L::of(self.settings.max_distance);
         let (zero, one) = (L::of(0.0), L::of(1.0));
         let c = &mut *px.candidates;
         self.select(&Rays { o, d, t_max: max_t, active }, 0.0, c);
         let mut evals = zero;
+        let mut walk = st.start(o);
         let mut t = zero;
         let mut id = L::of(-1.0);
         let mut hit = L::mask_from_fn(|_| false);
@@ -890,16 +907,18 @@ impl<'a> PacketTracer<'a> {
             if !active.any() {
                 break;
             }
-            let (dist, nearest, n) = self.nearest(o + d * t, d, t, active, c);
+            let (dist, nearest, n) = self.nearest(walk.point(&st, o, d), d, t, active, c);
             px.steps += L::select(active, one, zero);
             evals += L::select(active, L::of(n as f64), zero);
-            let arrived = active & dist.lt(eps.max(floor * t));
-            hit = hit | arrived;
-            id = L::select(arrived, nearest, id);
-            active = active & !arrived;
-            let next = t + dist;
-            px.stalls += L::select(active & next.le(t), one, zero);
-            t = L::select(active, next, t);
+            let step = walk.advance(&st, d, dist, max_t, active);
+            hit = hit | step.hit;
+            id = L::select(step.hit, nearest, id);
+            active = active & !step.hit;
+            px.stalls += L::select(step.stalled, one, zero);
+            if step.back.any() {
+                c.rewind();
+            }
+            t = walk.t;
             active = active & !t.gt(max_t);
         }
         px.counters.sdf_evals += evals.sum() as u64;
@@ -918,7 +937,7 @@ impl<'a> PacketTracer<'a> {
     #[inline(always)]
     fn normals_in<L: Packet>(&self, p: Vec3<L>, d: Vec3<L>, id: L, hit: L::Mask) -> Vec3<L> {
         let zero = L::of(0.0);
-        let h = L::of(self.settings.epsilon);
+        let h = Stepper::<L>::new(&self.stepping, self.settings.epsilon).normal_step(p);
         let dx = Vec3::new(h, zero, zero);
         let dy = Vec3::new(zero, h, zero);
         let dz = Vec3::new(zero, zero, h);
@@ -973,9 +992,7 @@ impl<'a> PacketTracer<'a> {
             Shadows::Soft { k } => Some(L::of(k)),
         };
         px.counters.shadow_rays += count::<L>(active);
-        let eps = L::of(self.settings.epsilon);
-        // The epsilon floor (see `Settings::epsilon_floor`).
-        let floor = L::of(self.settings.epsilon_floor_slope(L::UNIT_ROUNDOFF));
+        let st = Stepper::<L>::new(&self.shadow_stepping, self.settings.epsilon);
         // A soft shadow darkens by k·d/t wherever an object passes within
         // d < t/k of the ray, hit or not: with soft shadows every object
         // within dist/k of the segment counts.
@@ -988,6 +1005,7 @@ impl<'a> PacketTracer<'a> {
         let c = &mut *px.candidates;
         self.select(&Rays { o: q, d: l, t_max: dist, active }, reach, c);
         let mut evals = zero;
+        let mut walk = st.start(q);
         let mut t = zero;
         let mut vis = one;
         for _ in 0..self.settings.max_steps {
@@ -995,19 +1013,21 @@ impl<'a> PacketTracer<'a> {
             if !active.any() {
                 break;
             }
-            let (d, _, n) = self.nearest(q + l * t, l, t, active, c);
+            let (d, _, n) = self.nearest(walk.point(&st, q, l), l, t, active, c);
             px.steps += L::select(active, one, zero);
             evals += L::select(active, L::of(n as f64), zero);
-            let blocked = active & d.lt(eps.max(floor * t));
-            vis = L::select(blocked, zero, vis);
-            active = active & !blocked;
+            let step = walk.advance(&st, l, d, dist, active);
+            vis = L::select(step.hit, zero, vis);
+            active = active & !step.hit;
             if let Some(k) = k {
-                let penumbra = active & t.gt(zero);
+                let penumbra = active & !step.back & t.gt(zero);
                 vis = L::select(penumbra, vis.min(k * d / L::select(penumbra, t, one)), vis);
             }
-            let next = t + d;
-            px.stalls += L::select(active & next.le(t), one, zero);
-            t = L::select(active, next, t);
+            px.stalls += L::select(step.stalled, one, zero);
+            if step.back.any() {
+                c.rewind();
+            }
+            t = walk.t;
         }
         px.counters.sdf_evals += evals.sum() as u64;
         px.counters.rays_at_step_limit += count::<L>(active);
@@ -1033,7 +1053,7 @@ impl<'a> PacketTracer<'a> {
         );
         let shininess = self.gather(id, hit, |m| m.shininess);
         let v = -d;
-        let q = p + n * L::of(s.epsilon * OFFSET_EPSILONS);
+        let q = p + n * Stepper::<L>::new(&self.stepping, s.epsilon).offset(p);
         let mut color = albedo * L::of(s.ambient);
         // Specialized, a zero specular term (and its power) is left out.
         let specular = (s.specular != 0.0 || !self.specialize).then(|| L::of(s.specular));
@@ -1096,7 +1116,7 @@ impl<'a> PacketTracer<'a> {
                 let reflects = if self.specialize { hit & reflection.gt(zero) } else { hit };
                 active = if depth < s.max_depth { reflects } else { L::mask_from_fn(|_| false) };
                 px.counters.reflection_rays += count::<L>(active);
-                o = p + n * L::of(s.epsilon * OFFSET_EPSILONS);
+                o = p + n * Stepper::<L>::new(&self.stepping, s.epsilon).offset(p);
                 d = d.reflect(n);
             } else {
                 active = L::mask_from_fn(|_| false);

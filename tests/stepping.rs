@@ -1,0 +1,133 @@
+//! The stepping modes of `--stepping` (src/stepping.rs): each renders the
+//! scenes of `scenes/` as the default does, in every engine; over-relaxation
+//! saves steps and, with exact culling, still gives the image of no culling
+//! to the last bit; the naive mode reproduces the SPHERE stall.
+
+use sphere::engine::{self, Culling, Precision};
+use sphere::stepping::Stepping;
+use sphere::{Image, RenderOptions, Scene, Settings, render};
+use std::path::PathBuf;
+
+fn scenes() -> Vec<(String, Scene)> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .map(|p| (p.file_stem().unwrap().to_string_lossy().into_owned(), Scene::load(&p).unwrap()))
+        .collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v
+}
+
+fn run(scene: &Scene, settings: &Settings, engine: &str, precision: Precision, culling: Culling) -> sphere::Render {
+    let options = RenderOptions { engine: engine.into(), precision, culling, ..RenderOptions::default() };
+    render(scene, settings, &options, &|_| {}).unwrap()
+}
+
+/// Shares of 8-bit channel values within 1/255 and within 8/255.
+fn within(a: &Image, b: &Image) -> (f64, f64) {
+    let (x, y) = (a.to_srgb8(1.0), b.to_srgb8(1.0));
+    let share = |tol: i32| {
+        x.iter().zip(&y).filter(|(p, q)| (**p as i32 - **q as i32).abs() <= tol).count() as f64 / x.len() as f64
+    };
+    (share(1), share(8))
+}
+
+/// Every mode moves where a march stops by less than epsilon, so the image
+/// is the default's within the agreement test's tolerances (tests/agreement.rs:
+/// f64 99.9% of values within 1/255; f32 99.5% within 1/255 and 99.9% within
+/// 8/255). The mitigations differ from the default only where it matters,
+/// at distances beyond 839 (f32) or below the spacing of floats; relaxation
+/// stops at other points of the same surfaces.
+#[test]
+fn every_mode_renders_the_scenes_as_the_default_does() {
+    let mut failures = Vec::new();
+    for (name, scene) in scenes() {
+        let base = Settings { width: 64, height: 36, spp: 1, ..scene.settings.clone() };
+        for precision in [Precision::F64, Precision::F32] {
+            for e in engine::engines() {
+                let reference = run(&scene, &base, e.name(), precision, Culling::Exact).image;
+                for (mode, stepping) in Stepping::PRESETS {
+                    let settings = Settings { stepping, ..base.clone() };
+                    let image = run(&scene, &settings, e.name(), precision, Culling::Exact).image;
+                    let (w1, w8) = within(&reference, &image);
+                    let ok = match precision {
+                        Precision::F64 => w1 >= 0.999,
+                        Precision::F32 => w1 >= 0.995 && w8 >= 0.999,
+                    };
+                    if !ok || w1 < 1.0 {
+                        println!(
+                            "{name:>13} {:>11} {} {mode:>8}: within 1/255 {w1:.4}, 8/255 {w8:.4}",
+                            e.name(),
+                            precision.name()
+                        );
+                    }
+                    if !ok {
+                        failures.push(format!("{name} {} {} {mode}: {w1:.4} {w8:.4}", e.name(), precision.name()));
+                    }
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "modes change images: {failures:#?}");
+}
+
+/// An over-relaxed step that overshoots sends its lanes back, and exact
+/// culling then forgets its lower bounds in t (they hold only forward): the
+/// image stays that of no culling to the last bit. Relaxation also takes
+/// fewer steps over the scenes than plain sphere tracing.
+#[test]
+fn relaxed_steps_keep_exact_culling_exact_and_save_steps() {
+    let mut failures = Vec::new();
+    let (mut relaxed_steps, mut plain_steps) = (0, 0);
+    for (name, scene) in scenes() {
+        let plain = Settings { width: 64, height: 36, spp: 1, ..scene.settings.clone() };
+        let relaxed = Settings { stepping: Stepping::RELAXED, ..plain.clone() };
+        for precision in [Precision::F64, Precision::F32] {
+            let full = run(&scene, &relaxed, "simd", precision, Culling::Off);
+            let culled = run(&scene, &relaxed, "simd", precision, Culling::Exact);
+            let differ = full.image.pixels.iter().zip(&culled.image.pixels).filter(|(p, q)| p != q).count();
+            if differ > 0 {
+                failures.push(format!("{name} {}: {differ} pixels", precision.name()));
+            }
+            relaxed_steps += culled.stats.counters.steps;
+            plain_steps += run(&scene, &plain, "simd", precision, Culling::Exact).stats.counters.steps;
+        }
+    }
+    println!("steps over the scenes: relaxed {relaxed_steps}, plain {plain_steps}");
+    assert!(failures.is_empty(), "exact culling changes relaxed images: {failures:#?}");
+    assert!(relaxed_steps < plain_steps, "relaxed {relaxed_steps} steps, plain {plain_steps}");
+}
+
+/// The SPHERE failure on a scene of ours: the showcase in f32 with the
+/// naive rule (accumulated position, absolute epsilon) at epsilon 1e-7
+/// stalls, in every engine, and more pixels end at the step limit than
+/// with the default. The default and the minimum step never stall there.
+#[test]
+fn naive_stepping_stalls_on_the_showcase_and_the_mitigations_do_not() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/showcase.json");
+    let scene = Scene::load(&path).unwrap();
+    let base = Settings { width: 96, height: 54, spp: 1, epsilon: 1e-7, ..scene.settings.clone() };
+    for e in engine::engines() {
+        let counters = |stepping| {
+            let settings = Settings { stepping, ..base.clone() };
+            run(&scene, &settings, e.name(), Precision::F32, Culling::Exact).stats.counters
+        };
+        let (naive, floor, min_step) =
+            (counters(Stepping::NAIVE), counters(Stepping::FLOOR), counters(Stepping::MIN_STEP));
+        println!(
+            "{:>11}: naive {} stalls, {} pixels at the limit; floor {} / {}; min-step {} / {}",
+            e.name(),
+            naive.stalls,
+            naive.pixels_at_step_limit,
+            floor.stalls,
+            floor.pixels_at_step_limit,
+            min_step.stalls,
+            min_step.pixels_at_step_limit
+        );
+        assert!(naive.stalls > 0, "{}: the naive mode did not stall", e.name());
+        assert!(naive.pixels_at_step_limit > floor.pixels_at_step_limit, "{}", e.name());
+        assert_eq!((floor.stalls, min_step.stalls), (0, 0), "{}", e.name());
+    }
+}
