@@ -125,6 +125,34 @@ def cmd_track(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from sphere_tools import ours, sweep
+
+    ours.build()
+    rows = sweep.sweep(
+        scenes=args.scenes,
+        engines=args.engines,
+        precisions=args.precisions,
+        steppings=args.steppings,
+        epsilons=args.epsilons,
+        max_steps=args.max_steps,
+        spps=args.spp,
+        reps=args.reps,
+        threads=args.threads,
+        log=print,
+    )
+    csv_path = Path(args.output)
+    sweep.write_csv(rows, csv_path)
+    print(f"wrote {csv_path} ({len(rows)} configurations)")
+    if args.plot:
+        sweep.plot(rows, Path(args.plot))
+        print(f"wrote {args.plot}")
+    lines = sweep.summary(rows)
+    for line in lines:
+        print(line)
+    return 0 if all("NOT on the front" not in line for line in lines) else 1
+
+
 def cmd_history(args) -> int:
     from sphere_tools import track
 
@@ -217,6 +245,34 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--engines", nargs="+", help="engines (default: every engine `sphere render --help` lists)")
     t.add_argument("--precisions", nargs="+", help="precisions (default: f64 f32)")
     t.set_defaults(func=cmd_track)
+
+    sw = sub.add_parser("sweep", help="run time against error over a grid of settings, with the Pareto front")
+    sw.description = (
+        "Render scenes with a committed reference over every combination of the given engines, precisions, "
+        "stepping modes, epsilons, step budgets and samples per pixel (at the reference's size), time each as the "
+        "median of interleaved repetitions, score it against the reference (FLIP, PSNR, silhouette IoU), mark the "
+        "Pareto front of time against FLIP, write a CSV and a plot. Exit 1 when a default configuration is not "
+        "within the timing noise of the front (docs/precision.md)."
+    )
+    sw.add_argument(
+        "--scenes", nargs="+", default=["showcase", "bench96"], help="scene names (default: showcase bench96)"
+    )
+    sw.add_argument("--engines", nargs="+", default=["simd"], help="engines (default: simd)")
+    sw.add_argument("--precisions", nargs="+", default=["f32", "f64"], help="precisions (default: f32 f64)")
+    sw.add_argument(
+        "--steppings",
+        nargs="+",
+        default=["floor", "relaxed", "plain", "naive", "min-step"],
+        help="stepping modes (default: all five)",
+    )
+    sw.add_argument("--epsilons", nargs="+", type=float, help="hit epsilons (default: each scene's own)")
+    sw.add_argument("--max-steps", nargs="+", type=int, help="step budgets (default: each scene's own)")
+    sw.add_argument("--spp", nargs="+", type=int, help="samples per pixel per axis (default: the reference's)")
+    sw.add_argument("--reps", type=int, default=3, help="interleaved repetitions per configuration (default 3)")
+    sw.add_argument("--threads", type=int, help="render threads (default: all cores)")
+    sw.add_argument("-o", "--output", default=str(REPORTS / "sweep.csv"), help="CSV (default target/reference-report)")
+    sw.add_argument("--plot", default=str(REPORTS / "sweep.png"), help="plot PNG ('' for none)")
+    sw.set_defaults(func=cmd_sweep)
 
     hm = sub.add_parser("heatmap", help="a heatmap PNG of one layer of our EXR (stalls, steps, depth)")
     hm.description = (

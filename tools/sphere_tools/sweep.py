@@ -1,0 +1,280 @@
+"""Run time against error: `sweep` renders scenes over a grid of settings (engine x precision x stepping mode x
+epsilon x maximum steps x samples per pixel), times each with `sphere render --stats` (median of interleaved
+repetitions: every configuration once per round, so drift of the machine spreads over all of them), scores each
+image against the scene's Mitsuba reference (FLIP, PSNR, least silhouette IoU), marks the Pareto front of time
+against FLIP per scene, and writes a CSV and a plot.
+
+The default settings (simd, the scene's own epsilon and step budget, `floor` stepping, the reference's spp) are
+marked in the table; `on_front` says whether a configuration is on the front, and `near_front` whether it is
+within the timing noise of it (no front point is both faster by more than the noise and at least as accurate)."""
+
+import csv
+import itertools
+import re
+import statistics
+import subprocess
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from sphere_tools import metrics, ours, references
+
+DEFAULT_STEPPING = "floor"
+DEFAULT_ENGINE = "simd"
+
+# A configuration within this factor of a front point's time counts as within noise of it: repeated medians of
+# the same render on this machine vary by a few percent (docs/benchmarks.md), and 5% keeps the verdict stable.
+NOISE = 0.05
+
+
+@dataclass(frozen=True)
+class Config:
+    scene: str
+    engine: str
+    precision: str
+    stepping: str
+    epsilon: float
+    max_steps: int
+    spp: int
+
+
+@dataclass
+class Row:
+    config: Config
+    seconds: float  # median render time
+    runs: int
+    flip: float
+    psnr: float
+    iou_min: float
+    frac_gt1: float
+    steps: int
+    stalls: int
+    default: bool = False
+    on_front: bool = False
+    near_front: bool = False
+
+    def flat(self) -> dict:
+        d = asdict(self.config)
+        d.update({k: v for k, v in asdict(self).items() if k != "config"})
+        return d
+
+
+def _stats(text: str) -> dict:
+    """The `name: value` lines of `sphere render --stats` that the sweep uses."""
+    wall = re.search(r"^wall time: ([0-9.]+) s", text, re.MULTILINE)
+    steps = re.search(r"^march steps: (\d+)", text, re.MULTILINE)
+    stalls = re.search(r"^stalled steps[^:]*: (\d+)", text, re.MULTILINE)
+    if not (wall and steps and stalls):
+        raise RuntimeError(f"unexpected --stats output:\n{text}")
+    return {"seconds": float(wall.group(1)), "steps": int(steps.group(1)), "stalls": int(stalls.group(1))}
+
+
+def render(scene_path: Path, entry: dict, c: Config, out: Path, threads: int | None) -> dict:
+    cmd = [
+        str(ours.binary()),
+        "render",
+        str(scene_path),
+        "-o",
+        str(out),
+        "--size",
+        f"{entry['width']}x{entry['height']}",
+        "--shadows",
+        entry["shadows"],
+        "--engine",
+        c.engine,
+        "--precision",
+        c.precision,
+        "--stepping",
+        c.stepping,
+        "--epsilon",
+        repr(c.epsilon),
+        "--max-steps",
+        str(c.max_steps),
+        "--spp",
+        str(c.spp),
+        "--stats",
+    ]
+    if threads:
+        cmd += ["--threads", str(threads)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()}")
+    return _stats(proc.stdout)
+
+
+def pareto(rows: list[Row]) -> None:
+    """Marks, per scene, the rows on the front of (time, FLIP), both smaller better, and those within NOISE of it."""
+    for scene in {r.config.scene for r in rows}:
+        mine = [r for r in rows if r.config.scene == scene]
+        for r in mine:
+            r.on_front = not any(
+                q is not r
+                and q.seconds <= r.seconds
+                and q.flip <= r.flip
+                and (q.seconds < r.seconds or q.flip < r.flip)
+                for q in mine
+            )
+        front = [r for r in mine if r.on_front]
+        for r in mine:
+            r.near_front = r.on_front or not any(
+                q.seconds < r.seconds * (1 - NOISE) and q.flip <= r.flip for q in front
+            )
+
+
+def sweep(
+    scenes: list[str],
+    engines: list[str],
+    precisions: list[str],
+    steppings: list[str],
+    epsilons: list[float] | None,
+    max_steps: list[int] | None,
+    spps: list[int] | None,
+    reps: int = 3,
+    threads: int | None = None,
+    log=print,
+) -> list[Row]:
+    """Renders every configuration `reps` times, interleaved, and scores the last image of each."""
+    manifest = references.load_manifest()
+    configs = []
+    for name in scenes:
+        if name not in manifest["scenes"]:
+            raise ValueError(f"no reference for scene '{name}' (known: {', '.join(sorted(manifest['scenes']))})")
+        entry = manifest["scenes"][name]
+        own = _own_settings(references.REPO / entry["scene"])
+        for e, p, s, eps, n, spp in itertools.product(
+            engines,
+            precisions,
+            steppings,
+            epsilons or [own["epsilon"]],
+            max_steps or [own["max_steps"]],
+            spps or [entry["spp"]],
+        ):
+            configs.append(Config(name, e, p, s, eps, n, spp))
+    defaults = {
+        Config(
+            name,
+            DEFAULT_ENGINE,
+            p,
+            DEFAULT_STEPPING,
+            _own_settings(references.REPO / manifest["scenes"][name]["scene"])["epsilon"],
+            _own_settings(references.REPO / manifest["scenes"][name]["scene"])["max_steps"],
+            manifest["scenes"][name]["spp"],
+        )
+        for name in scenes
+        for p in precisions
+    }
+    times: dict[Config, list[float]] = {c: [] for c in configs}
+    last: dict[Config, dict] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for rep in range(reps):
+            for i, c in enumerate(configs):
+                entry = manifest["scenes"][c.scene]
+                out = Path(tmp) / f"{i}.exr"
+                st = render(references.REPO / entry["scene"], entry, c, out, threads)
+                times[c].append(st["seconds"])
+                if rep == reps - 1:
+                    m, _ = metrics.compare_files(out, references.REFERENCES / f"{c.scene}.exr")
+                    last[c] = {**st, **m}
+            log(f"round {rep + 1} of {reps}: {len(configs)} renders")
+    rows = []
+    for c in configs:
+        m = last[c]
+        rows.append(
+            Row(
+                config=c,
+                seconds=statistics.median(times[c]),
+                runs=len(times[c]),
+                flip=m["flip"],
+                psnr=m["psnr"],
+                iou_min=m["iou_min"],
+                frac_gt1=m["frac_gt1"],
+                steps=m["steps"],
+                stalls=m["stalls"],
+                default=c in defaults,
+            )
+        )
+    pareto(rows)
+    return rows
+
+
+def _own_settings(scene_path: Path) -> dict:
+    """The epsilon and step budget a scene renders with by default (from `sphere info`)."""
+    text = subprocess.run(
+        [str(ours.binary()), "info", str(scene_path)], capture_output=True, text=True, check=True
+    ).stdout
+    eps = re.search(r"epsilon ([0-9.e+-]+)", text)
+    steps = re.search(r"max steps (\d+)", text)
+    if not (eps and steps):
+        raise RuntimeError(f"unexpected `sphere info` output:\n{text}")
+    return {"epsilon": float(eps.group(1).rstrip(",")), "max_steps": int(steps.group(1))}
+
+
+def write_csv(rows: list[Row], path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    flat = [r.flat() for r in rows]
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(flat[0]))
+        w.writeheader()
+        w.writerows(flat)
+
+
+def plot(rows: list[Row], path: Path) -> None:
+    """Per scene, FLIP against median time (log), the front as a line, the defaults circled."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenes = sorted({r.config.scene for r in rows})
+    fig, axes = plt.subplots(1, len(scenes), figsize=(6.5 * len(scenes), 5), squeeze=False)
+    colours = {}
+    for ax, scene in zip(axes[0], scenes, strict=True):
+        mine = [r for r in rows if r.config.scene == scene]
+        for r in mine:
+            key = f"{r.config.precision} {r.config.stepping}"
+            colour = colours.setdefault(key, f"C{len(colours) % 10}")
+            ax.scatter(r.seconds, r.flip, color=colour, s=18, alpha=0.8, label=key)
+        front = sorted((r for r in mine if r.on_front), key=lambda r: r.seconds)
+        ax.plot([r.seconds for r in front], [r.flip for r in front], "k-", lw=1, label="Pareto front")
+        for r in mine:
+            if r.default:
+                ax.scatter(r.seconds, r.flip, s=140, facecolors="none", edgecolors="k", lw=1.5)
+                ax.annotate(
+                    f"default {r.config.precision}",
+                    (r.seconds, r.flip),
+                    fontsize=8,
+                    xytext=(6, 6),
+                    textcoords="offset points",
+                )
+        ax.set_xscale("log")
+        ax.set_xlabel("median render time (s)")
+        ax.set_ylabel("mean FLIP against the reference")
+        ax.set_title(scene)
+        handles, labels = ax.get_legend_handles_labels()
+        unique = dict(zip(labels, handles, strict=True))
+        ax.legend(unique.values(), unique.keys(), fontsize=7)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def summary(rows: list[Row]) -> list[str]:
+    """One line per default configuration: on the front, within noise of it, or not (with the point beating it)."""
+    lines = []
+    for r in rows:
+        if not r.default:
+            continue
+        c = r.config
+        head = f"{c.scene} default {c.precision}: {r.seconds:.4f} s, FLIP {r.flip:.5f}"
+        if r.on_front:
+            lines.append(f"{head}: on the Pareto front")
+        elif r.near_front:
+            lines.append(f"{head}: within {NOISE:.0%} of the front's time")
+        else:
+            beats = min(
+                (q for q in rows if q.config.scene == c.scene and q.on_front and q.flip <= r.flip),
+                key=lambda q: q.seconds,
+            )
+            lines.append(f"{head}: NOT on the front; {beats.config} takes {beats.seconds:.4f} s, FLIP {beats.flip:.5f}")
+    return lines

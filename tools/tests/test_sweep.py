@@ -1,0 +1,52 @@
+"""`sphere-tools sweep`: the Pareto marking on hand-made rows, and a small real sweep against a committed reference."""
+
+import csv
+
+from sphere_tools import cli, sweep
+
+
+def row(seconds, flip, scene="s", default=False, stepping="floor"):
+    c = sweep.Config(scene, "simd", "f32", stepping, 1e-4, 1000, 1)
+    return sweep.Row(c, seconds, 1, flip, 30.0, 1.0, 0.0, 0, 0, default=default)
+
+
+def test_pareto_marks_the_front_and_the_noise_band():
+    fast_bad, slow_good, dominated, close = row(1.0, 0.5), row(3.0, 0.1), row(3.5, 0.2), row(1.02, 0.6)
+    other_scene = row(100.0, 1.0, scene="t")
+    rows = [fast_bad, slow_good, dominated, close, other_scene]
+    sweep.pareto(rows)
+    assert [r.on_front for r in rows] == [True, True, False, False, True]
+    # 1.02 s is within 5% of the 1.0 s front point, so within noise though dominated; 3.5 s is not.
+    assert [r.near_front for r in rows] == [True, True, False, True, True]
+
+
+def test_summary_names_what_beats_a_default_off_the_front():
+    best, default = row(1.0, 0.1, stepping="relaxed"), row(2.0, 0.2, default=True)
+    rows = [best, default]
+    sweep.pareto(rows)
+    (line,) = sweep.summary(rows)
+    assert "NOT on the front" in line and "relaxed" in line, line
+
+
+def test_a_small_sweep_of_the_sphere_scene(sphere_bin, tmp_path, capsys):
+    out, plot = tmp_path / "sweep.csv", tmp_path / "sweep.png"
+    args = ["sweep", "--scenes", "sphere", "--precisions", "f32", "f64", "--steppings", "floor", "naive"]
+    args += ["--epsilons", "1e-4", "1e-2", "--reps", "2", "-o", str(out), "--plot", str(plot)]
+    code = cli.main(args)
+    text = capsys.readouterr().out
+    rows = list(csv.DictReader(out.open()))
+    assert len(rows) == 2 * 2 * 2, text
+    assert {r["stepping"] for r in rows} == {"floor", "naive"}
+    assert all(float(r["seconds"]) > 0 and 0 <= float(r["flip"]) <= 1 and int(r["runs"]) == 2 for r in rows)
+    # Each precision has exactly one default: floor stepping at the scene's own epsilon (1e-4).
+    defaults = [r for r in rows if r["default"] == "True"]
+    assert sorted(r["precision"] for r in defaults) == ["f32", "f64"]
+    assert all(r["stepping"] == "floor" and float(r["epsilon"]) == 1e-4 for r in defaults)
+    # A coarse epsilon stops marches early, off the surface: it must score worse than the default.
+    coarse = [r for r in rows if float(r["epsilon"]) == 1e-2 and r["stepping"] == "floor"]
+    for d in defaults:
+        (c,) = [r for r in coarse if r["precision"] == d["precision"]]
+        assert float(c["flip"]) > float(d["flip"]), (c, d)
+    assert any(r["on_front"] == "True" for r in rows)
+    assert plot.read_bytes().startswith(b"\x89PNG")
+    assert code in (0, 1) and ("default f32" in text and "default f64" in text), text
