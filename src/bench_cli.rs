@@ -5,6 +5,7 @@ use clap::ValueEnum;
 use sphere::bench::{self, BenchScene, Event, Plan};
 use sphere::engine::{self, Culling, Precision};
 use sphere::scene::generate::{self, Spec};
+use sphere::stepping::Stepping;
 use sphere::{Error, Scene};
 use std::path::{Path, PathBuf};
 
@@ -55,6 +56,10 @@ pub struct BenchArgs {
     /// preset scale: exact,bounded,off).
     #[arg(long, value_delimiter = ',', value_parser = ["exact", "bounded", "off"], value_name = "MODE,...")]
     cullings: Option<Vec<String>>,
+    /// Stepping modes, comma-separated (default: floor, the renderer's
+    /// default; see `sphere render --help` and docs/precision.md).
+    #[arg(long, value_delimiter = ',', value_parser = ["naive", "plain", "floor", "min-step", "relaxed"], value_name = "MODE,...")]
+    steppings: Option<Vec<String>>,
     /// Scenes of more objects run only with culling (without, a render's
     /// time grows with the objects); "none" for no cap [default: none;
     /// preset scale: 1000].
@@ -160,6 +165,13 @@ fn plan(a: &BenchArgs) -> Result<Plan, Error> {
         (None, _) => list(&["exact"]),
     };
     let cullings = cullings.iter().map(|c| Culling::from_name(c).expect("clap checked the name")).collect();
+    let steppings = match &a.steppings {
+        Some(names) => names
+            .iter()
+            .map(|n| Stepping::PRESETS.iter().find(|(p, _)| p == n).map(|(p, _)| *p).expect("clap checked the name"))
+            .collect(),
+        None => vec![bench::DEFAULT_STEPPING],
+    };
     let max_objects_unculled = match (a.max_objects_unculled.as_deref(), preset) {
         (Some("none"), _) => None,
         (Some(n), _) => Some(n.parse::<usize>().map_err(|_| {
@@ -198,6 +210,7 @@ fn plan(a: &BenchArgs) -> Result<Plan, Error> {
         precisions,
         threads,
         cullings,
+        steppings,
         max_objects_unculled,
         reps,
         min_reps: a.min_reps.unwrap_or_else(|| reps.min(3)),

@@ -67,18 +67,21 @@ def read_rows(paths):
 def series_key(row):
     # CSV files from before the culling column ran the default, exact.
     culling = row.get("culling") or ("exact" if row["engine"] == "simd" else "-")
-    return (row["engine"], row["precision"], row["threads"], culling)
+    # And before the stepping column, the default stepping.
+    stepping = row.get("stepping") or "floor"
+    return (row["engine"], row["precision"], row["threads"], culling, stepping)
 
 
 def series_sort(key):
-    engine, precision, threads, culling = key
+    engine, precision, threads, culling, stepping = key
     rank = ENGINE_ORDER.index(engine) if engine in ENGINE_ORDER else len(ENGINE_ORDER)
-    return (rank, engine, precision, threads, culling)
+    return (rank, engine, precision, threads, culling, stepping)
 
 
 def label(key):
-    engine, precision, threads, culling = key
-    return f"{engine} {precision} t{threads}" + ("" if culling == "-" else f" culling {culling}")
+    engine, precision, threads, culling, stepping = key
+    text = f"{engine} {precision} t{threads}" + ("" if culling == "-" else f" culling {culling}")
+    return text + ("" if stepping == "floor" else f" stepping {stepping}")
 
 
 def plot_series(ax, rows, x_of, tick_of):
@@ -186,7 +189,7 @@ def roofline(rows, flops, ghz, fma_units, cores, out):
     by_series = defaultdict(list)
     for row, gflops in points:
         by_series[(row["engine"], row["precision"])].append((row["threads"], gflops, row))
-    for engine, precision in sorted(by_series, key=lambda k: series_sort((k[0], k[1], 0, ""))):
+    for engine, precision in sorted(by_series, key=lambda k: series_sort((k[0], k[1], 0, "", ""))):
         pts = sorted(by_series[(engine, precision)], key=lambda p: p[0])
         ax.plot(
             [p[0] for p in pts],

@@ -85,8 +85,12 @@ class PlotBench(unittest.TestCase):
             write_csv(tmp / "bench.csv", COLUMNS[:7] + ["culling"] + COLUMNS[7:], rows)
             read = plot_bench.read_rows([tmp / "bench.csv"])
             keys = {plot_bench.series_key(r) for r in read}
-            self.assertEqual(keys, {("simd", "f64", 2, "exact"), ("simd", "f64", 2, "off")})
-            self.assertEqual(plot_bench.label(("simd", "f64", 2, "off")), "simd f64 t2 culling off")
+            # A CSV without the stepping column ran the default stepping.
+            self.assertEqual(keys, {("simd", "f64", 2, "exact", "floor"), ("simd", "f64", 2, "off", "floor")})
+            self.assertEqual(plot_bench.label(("simd", "f64", 2, "off", "floor")), "simd f64 t2 culling off")
+            self.assertEqual(
+                plot_bench.label(("simd", "f32", 2, "exact", "relaxed")), "simd f32 t2 culling exact stepping relaxed"
+            )
             written = plot_bench.main([str(tmp / "bench.csv"), "--out", str(tmp)])
             self.assertEqual([p.name for p in written], ["time-vs-objects.png"])
             self.assertEqual(

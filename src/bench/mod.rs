@@ -25,7 +25,11 @@ use crate::rng::Rng;
 use crate::scene::Scene;
 use crate::settings;
 use crate::stats::Counters;
+use crate::stepping::Stepping;
 use serde::Serialize;
+
+/// The stepping mode of a plan that names none: the renderer's default.
+pub const DEFAULT_STEPPING: &str = "floor";
 
 /// The confidence level of every interval.
 pub const LEVEL: f64 = 0.95;
@@ -47,6 +51,8 @@ pub struct Plan {
     pub threads: Vec<usize>,
     /// Culling modes of the engines that cull (`simd`); the others run once.
     pub cullings: Vec<Culling>,
+    /// Stepping modes, by preset name (`Stepping::PRESETS`).
+    pub steppings: Vec<&'static str>,
     /// Scenes of more objects are not run without culling (culling off, or
     /// an engine that does not cull), whose time grows with the objects.
     pub max_objects_unculled: Option<usize>,
@@ -76,13 +82,17 @@ pub struct Config {
     pub threads: usize,
     /// The culling mode, or "-" for an engine that does not cull.
     pub culling: &'static str,
+    /// The stepping mode (a preset name of `Stepping::PRESETS`).
+    pub stepping: &'static str,
 }
 
 impl Config {
     pub fn label(&self) -> String {
         let culling = if self.culling == "-" { String::new() } else { format!(" culling {}", self.culling) };
+        let stepping =
+            if self.stepping == DEFAULT_STEPPING { String::new() } else { format!(" stepping {}", self.stepping) };
         format!(
-            "{} {}x{} {} {} t{}{culling}",
+            "{} {}x{} {} {} t{}{culling}{stepping}",
             self.scene, self.width, self.height, self.engine, self.precision, self.threads
         )
     }
@@ -201,6 +211,12 @@ impl Plan {
         if self.cullings.is_empty() {
             return Err(usage("--cullings: give at least one culling mode".into()));
         }
+        if self.steppings.is_empty() {
+            return Err(usage("--steppings: give at least one stepping mode".into()));
+        }
+        if let Some(bad) = self.steppings.iter().find(|n| Stepping::from_name(n).is_none()) {
+            return Err(usage(format!("--steppings: unknown mode \"{bad}\"")));
+        }
         if self.threads.is_empty() || self.threads.contains(&0) {
             return Err(usage("--threads: every thread count must be at least 1".into()));
         }
@@ -225,7 +241,8 @@ impl Plan {
     }
 
     /// Every configuration, scenes outermost, then sizes, threads,
-    /// precisions, engines and culling modes (the order of the tables).
+    /// precisions, engines, culling modes and stepping modes (the order of
+    /// the tables).
     pub fn configs(&self) -> Vec<(usize, Config)> {
         let mut out = Vec::new();
         for (i, s) in self.scenes.iter().enumerate() {
@@ -243,19 +260,22 @@ impl Plan {
                                 if unculled && self.max_objects_unculled.is_some_and(|m| s.scene.objects.len() > m) {
                                     continue;
                                 }
-                                out.push((
-                                    i,
-                                    Config {
-                                        scene: s.name.clone(),
-                                        objects: s.scene.objects.len(),
-                                        width,
-                                        height,
-                                        engine: engine.clone(),
-                                        precision: precision.name(),
-                                        threads,
-                                        culling,
-                                    },
-                                ));
+                                for &stepping in &self.steppings {
+                                    out.push((
+                                        i,
+                                        Config {
+                                            scene: s.name.clone(),
+                                            objects: s.scene.objects.len(),
+                                            width,
+                                            height,
+                                            engine: engine.clone(),
+                                            precision: precision.name(),
+                                            threads,
+                                            culling,
+                                            stepping,
+                                        },
+                                    ));
+                                }
                             }
                         }
                     }
@@ -276,6 +296,7 @@ pub fn run(plan: &Plan, event: &mut dyn FnMut(Event)) -> Result<Report> {
         let mut settings = s.settings.clone();
         settings.width = c.width;
         settings.height = c.height;
+        settings.stepping = Stepping::from_name(c.stepping).expect("checked by Plan::check");
         let options = RenderOptions {
             engine: c.engine.clone(),
             precision: Precision::from_name(c.precision).expect("a precision name"),
@@ -354,8 +375,8 @@ pub fn run(plan: &Plan, event: &mut dyn FnMut(Event)) -> Result<Report> {
         }
     }
 
-    // Engine steps first, then culling, precision, threads; per scene and size.
-    let rank = |f: &str| ["engine", "culling", "precision", "threads"].iter().position(|x| *x == f);
+    // Engine steps first, then culling, stepping, precision, threads; per scene and size.
+    let rank = |f: &str| ["engine", "culling", "stepping", "precision", "threads"].iter().position(|x| *x == f);
     let scene_rank = |name: &str| plan.scenes.iter().position(|s| s.name == name);
     ratios.sort_by_key(|r| (scene_rank(&r.a.scene), r.a.width, r.a.height, rank(r.factor)));
 
@@ -381,15 +402,18 @@ fn same_but(a: &Config, b: &Config, factor: &str) -> bool {
         && (a.width, a.height) == (b.width, b.height)
         && (free("engine") || a.engine == b.engine)
         && (free("culling") || a.culling == b.culling)
+        && (free("stepping") || a.stepping == b.stepping)
         && (free("precision") || a.precision == b.precision)
         && (free("threads") || a.threads == b.threads)
 }
 
 /// The factor in which `b` is the next step from `a`: a later engine in
 /// the plan's order (at the plan's first culling mode), a later culling
-/// mode, f32 after f64 (the plan's order), more threads.
+/// mode, a later stepping mode, f32 after f64 (the plan's order), more
+/// threads.
 fn one_factor_apart(plan: &Plan, a: &Config, b: &Config) -> Option<&'static str> {
     let pos = |list: &[String], x: &str| list.iter().position(|e| e == x);
+    let pos_str = |list: &[&str], x: &str| list.iter().position(|e| *e == x);
     let prec: Vec<String> = plan.precisions.iter().map(|p| p.name().to_string()).collect();
     let cull: Vec<String> = plan.cullings.iter().map(|c| c.name().to_string()).collect();
     let first_culling = |c: &Config| c.culling == "-" || pos(&cull, c.culling) == Some(0);
@@ -401,6 +425,9 @@ fn one_factor_apart(plan: &Plan, a: &Config, b: &Config) -> Option<&'static str>
         Some("engine")
     } else if same_but(a, b, "culling") && pos(&cull, a.culling) < pos(&cull, b.culling) {
         Some("culling")
+    } else if same_but(a, b, "stepping") && pos_str(&plan.steppings, a.stepping) < pos_str(&plan.steppings, b.stepping)
+    {
+        Some("stepping")
     } else if same_but(a, b, "precision") && pos(&prec, a.precision) < pos(&prec, b.precision) {
         Some("precision")
     } else if same_but(a, b, "threads") && a.threads < b.threads {
@@ -441,6 +468,7 @@ mod tests {
             precisions: vec![Precision::F64, Precision::F32],
             threads: vec![1, 2],
             cullings: vec![Culling::Exact],
+            steppings: vec![DEFAULT_STEPPING],
             max_objects_unculled: None,
             reps: 3,
             min_reps: 1,
@@ -522,6 +550,47 @@ mod tests {
         let report = run(&p, &mut |_| {}).unwrap();
         assert!(report.configs.iter().all(|c| c.times_s.len() == 2));
         assert_eq!(report.method.rounds, 2);
+    }
+
+    #[test]
+    fn stepping_modes_multiply_every_engine_and_are_compared_in_order() {
+        assert_eq!(DEFAULT_STEPPING, Stepping::default().name());
+        let mut p = plan();
+        p.sizes = vec![(8, 4)];
+        p.threads = vec![1];
+        p.precisions = vec![Precision::F64];
+        p.steppings = vec!["floor", "relaxed", "naive"];
+        p.warmup = 0;
+        p.reps = 2;
+        let report = run(&p, &mut |_| {}).unwrap();
+        let cells: Vec<_> = report.configs.iter().map(|c| (c.config.engine.as_str(), c.config.stepping)).collect();
+        assert_eq!(
+            cells,
+            [
+                ("baseline", "floor"),
+                ("baseline", "relaxed"),
+                ("baseline", "naive"),
+                ("simd", "floor"),
+                ("simd", "relaxed"),
+                ("simd", "naive")
+            ]
+        );
+        // Each simd mode against the baseline in the same mode.
+        assert!(report.configs[3..].iter().all(|c| c.vs_baseline.is_some()));
+        let stepping: Vec<_> = report
+            .ratios
+            .iter()
+            .filter(|r| r.factor == "stepping")
+            .map(|r| (r.a.engine.as_str(), r.a.stepping, r.b.stepping))
+            .collect();
+        assert_eq!(stepping.len(), 6);
+        assert!(
+            stepping.contains(&("simd", "floor", "relaxed")) && stepping.contains(&("baseline", "relaxed", "naive"))
+        );
+        assert!(!stepping.iter().any(|(_, a, b)| (*a, *b) == ("relaxed", "floor")));
+        let mut bad = plan();
+        bad.steppings = vec!["sloppy"];
+        assert!(bad.check().unwrap_err().to_string().starts_with("--steppings: unknown mode"));
     }
 
     #[test]

@@ -6,7 +6,7 @@ use super::{Config, Interval, LEVEL, Ratio, Report};
 use std::fmt::Write;
 
 /// The CSV header, in order.
-pub const CSV_COLUMNS: [&str; 32] = [
+pub const CSV_COLUMNS: [&str; 33] = [
     "scene",
     "objects",
     "width",
@@ -15,6 +15,7 @@ pub const CSV_COLUMNS: [&str; 32] = [
     "precision",
     "threads",
     "culling",
+    "stepping",
     "reps",
     "median_s",
     "ci_low_s",
@@ -93,13 +94,14 @@ pub fn to_table(report: &Report) -> String {
 
     let scene_w = report.configs.iter().map(|c| c.config.scene.len()).max().unwrap_or(5).max(5);
     let header = format!(
-        "{:<scene_w$}  {:>9}  {:<11}  {:<4}  {:>3}  {:<7}  {:>4}  {:>10}  {:<24}  {:>9}  {}",
+        "{:<scene_w$}  {:>9}  {:<11}  {:<4}  {:>3}  {:<7}  {:<8}  {:>4}  {:>10}  {:<24}  {:>9}  {}",
         "scene",
         "size",
         "engine",
         "prec",
         "thr",
         "culling",
+        "stepping",
         "reps",
         "median s",
         "95% CI (s)",
@@ -117,13 +119,14 @@ pub fn to_table(report: &Report) -> String {
         };
         let _ = writeln!(
             out,
-            "{:<scene_w$}  {:>9}  {:<11}  {:<4}  {:>3}  {:<7}  {:>4}  {:>10}  {:<24}  {:>9.3}  {vs}",
+            "{:<scene_w$}  {:>9}  {:<11}  {:<4}  {:>3}  {:<7}  {:<8}  {:>4}  {:>10}  {:<24}  {:>9.3}  {vs}",
             c.scene,
             size(c),
             c.engine,
             c.precision,
             c.threads,
             c.culling,
+            c.stepping,
             r.times_s.len(),
             secs(r.time.median),
             interval(&r.time, secs),
@@ -154,6 +157,11 @@ fn ratio_line(r: &Ratio) -> String {
             format!("{} {} t{}", a.engine, a.precision, a.threads),
             format!("culling {}", a.culling),
             format!("culling {}", b.culling),
+        ),
+        "stepping" => (
+            format!("{} {} t{}{culling}", a.engine, a.precision, a.threads),
+            format!("stepping {}", a.stepping),
+            format!("stepping {}", b.stepping),
         ),
         _ => (format!("{} {}{culling}", a.engine, a.precision), format!("t{}", a.threads), format!("t{}", b.threads)),
     };
@@ -189,7 +197,7 @@ pub fn to_csv(report: &Report) -> String {
             _ => String::new(),
         };
         let w = &r.work;
-        let fields: [String; 32] = [
+        let fields: [String; 33] = [
             c.scene.clone(),
             c.objects.to_string(),
             c.width.to_string(),
@@ -198,6 +206,7 @@ pub fn to_csv(report: &Report) -> String {
             c.precision.to_string(),
             c.threads.to_string(),
             c.culling.to_string(),
+            c.stepping.to_string(),
             r.times_s.len().to_string(),
             format!("{:e}", t.median),
             format!("{:e}", t.low),
