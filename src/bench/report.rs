@@ -148,13 +148,21 @@ fn ratio_line(r: &Ratio) -> String {
     // The culling mode both share, where the engine has one.
     let culling =
         if a.culling == "-" || r.factor == "culling" { String::new() } else { format!(" culling {}", a.culling) };
+    // And the stepping mode, unless it is the default or the factor.
+    let stepping = if r.factor == "stepping" || a.stepping == super::DEFAULT_STEPPING {
+        String::new()
+    } else {
+        format!(" stepping {}", a.stepping)
+    };
     let (fixed, from, to) = match r.factor {
-        "engine" => (format!("{} t{}", a.precision, a.threads), a.engine.clone(), b.engine.clone()),
-        "precision" => {
-            (format!("{} t{}{culling}", a.engine, a.threads), a.precision.to_string(), b.precision.to_string())
-        }
+        "engine" => (format!("{} t{}{stepping}", a.precision, a.threads), a.engine.clone(), b.engine.clone()),
+        "precision" => (
+            format!("{} t{}{culling}{stepping}", a.engine, a.threads),
+            a.precision.to_string(),
+            b.precision.to_string(),
+        ),
         "culling" => (
-            format!("{} {} t{}", a.engine, a.precision, a.threads),
+            format!("{} {} t{}{stepping}", a.engine, a.precision, a.threads),
             format!("culling {}", a.culling),
             format!("culling {}", b.culling),
         ),
@@ -163,7 +171,11 @@ fn ratio_line(r: &Ratio) -> String {
             format!("stepping {}", a.stepping),
             format!("stepping {}", b.stepping),
         ),
-        _ => (format!("{} {}{culling}", a.engine, a.precision), format!("t{}", a.threads), format!("t{}", b.threads)),
+        _ => (
+            format!("{} {}{culling}{stepping}", a.engine, a.precision),
+            format!("t{}", a.threads),
+            format!("t{}", b.threads),
+        ),
     };
     let s = &r.speedup;
     format!(
