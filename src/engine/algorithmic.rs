@@ -7,7 +7,9 @@
 //! it is the scene distance and only that one object is evaluated;
 //! otherwise all are evaluated again. The camera-origin evaluation is done
 //! once per frame, and identity rotations are skipped. Images equal the
-//! baseline's up to the rounding of the cache test.
+//! baseline's up to the rounding of the cache test. The Mandelbulb's
+//! estimator is not 1-Lipschitz: the cache is not used while one is among
+//! the other objects.
 
 use super::{Engine, Job, Precision, render_rows};
 use crate::film::Image;
@@ -62,6 +64,10 @@ impl<R: Scalar> Cache<R> {
 
 pub(crate) struct CachedScene<R> {
     objects: Vec<Instance<Shape>>,
+    /// The objects whose SDF is not 1-Lipschitz (the Mandelbulb's
+    /// estimator): the cache's bound on the others does not hold for them,
+    /// so it is kept only when none is among the others.
+    non_lipschitz: Vec<usize>,
     /// The full evaluation at the camera origin, shared by all camera rays.
     at_camera: Cache<R>,
 }
@@ -70,7 +76,15 @@ impl<R: Scalar> CachedScene<R> {
     pub(crate) fn new(job: &Job) -> Self {
         let conv = job.settings.rotation_convention;
         let objects = job.scene.objects.iter().map(|o| Instance::skipping_identity(o.shape.clone(), o, conv)).collect();
-        let mut scene = CachedScene { objects, at_camera: Cache::empty() };
+        let non_lipschitz = job
+            .scene
+            .objects
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| matches!(o.shape, Shape::Mandelbulb(_)))
+            .map(|(i, _)| i)
+            .collect();
+        let mut scene = CachedScene { objects, non_lipschitz, at_camera: Cache::empty() };
         let mut cache = Cache::empty();
         scene.full(&mut cache, Vec3::of(job.scene.camera.position), R::of(0.0), &mut Counters::default());
         scene.at_camera = cache;
@@ -93,7 +107,12 @@ impl<R: Scalar> CachedScene<R> {
             }
         }
         c.sdf_evals += self.objects.len() as u64;
-        *cache = Cache { valid: closest != usize::MAX, closest, second, t_full: t };
+        // The bound `second − |t − t_full|` on the other objects needs their
+        // SDFs to be 1-Lipschitz; a Mandelbulb's estimate can fall faster
+        // (found by tests/properties.rs: a box's distance returned where the
+        // bulb's was smaller, and the march stopped 3.5e-5 further on).
+        let valid = closest != usize::MAX && self.non_lipschitz.iter().all(|&i| i == closest);
+        *cache = Cache { valid, closest, second, t_full: t };
         (first, closest)
     }
 }
