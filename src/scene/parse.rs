@@ -12,6 +12,7 @@ use crate::sdf::{BoxFrame, Cone, Cuboid, KINDS, Mandelbulb, Octahedron, Plane, S
 use crate::settings::{self, DEFAULT_SOFT_K, Falloff, Settings, Shadows, limits};
 use glam::DVec3;
 use serde_json::Value;
+use std::fmt::Write;
 
 pub(super) fn parse_scene(text: &str, file: &str) -> Result<Scene> {
     let value: Value = serde_json::from_str(text).map_err(|e| Error::Json {
@@ -87,7 +88,11 @@ fn object(node: &Node) -> Result<Object> {
         },
         _ if KINDS.contains(&kind) => shape(kind, &node.required("params")?)?,
         _ => {
-            return Err(kind_node.error(format!("unknown kind \"{kind}\" (expected one of: {})", KINDS.join(", "))));
+            return Err(kind_node.error(format!(
+                "unknown kind {} (expected one of: {})",
+                quote(kind),
+                KINDS.join(", ")
+            )));
         }
     };
 
@@ -131,8 +136,11 @@ fn shape(kind: &str, p: &Node) -> Result<Shape> {
             if length <= 1e-12 {
                 return Err(normal_node.error("must not be the zero vector"));
             }
+            // |normal|² overflows for components beyond ~1e154: scale those first.
+            let normal =
+                if length.is_finite() { normal / length } else { (normal / normal.abs().max_element()).normalize() };
             let displacement = p.required("displacement")?.number()?;
-            Shape::Plane(Plane { normal: normal / length, displacement })
+            Shape::Plane(Plane { normal, displacement })
         }
         "box" => {
             p.allow_only(&["extents"])?;
@@ -252,7 +260,7 @@ fn render_settings(node: &Node) -> Result<Settings> {
             "none" => Shadows::None,
             "hard" => Shadows::Hard,
             "soft" => Shadows::Soft { k: soft_k.unwrap_or(DEFAULT_SOFT_K) },
-            other => return Err(n.error(format!("unknown shadows \"{other}\" (expected none, hard or soft)"))),
+            other => return Err(n.error(format!("unknown shadows {} (expected none, hard or soft)", quote(other)))),
         };
     }
     if soft_k.is_some() && !matches!(s.shadows, Shadows::Soft { .. }) {
@@ -261,14 +269,15 @@ fn render_settings(node: &Node) -> Result<Settings> {
     if let Some(n) = node.get("falloff") {
         let name = n.string()?;
         s.falloff = Falloff::from_name(name).ok_or_else(|| {
-            n.error(format!("unknown falloff \"{name}\" (expected one of: {})", Falloff::NAMES.join(", ")))
+            n.error(format!("unknown falloff {} (expected one of: {})", quote(name), Falloff::NAMES.join(", ")))
         })?;
     }
     if let Some(n) = node.get("rotation_convention") {
         let name = n.string()?;
         s.rotation_convention = RotationConvention::from_name(name).ok_or_else(|| {
             n.error(format!(
-                "unknown rotation convention \"{name}\" (expected one of: {})",
+                "unknown rotation convention {} (expected one of: {})",
+                quote(name),
                 RotationConvention::NAMES.join(", ")
             ))
         })?;
@@ -317,8 +326,16 @@ impl<'a> Node<'a> {
         Error::invalid(self.file, &self.path, message)
     }
 
+    /// `.key` for identifier keys and `["..."]` for any other key, so that a
+    /// path reads back unambiguously and stays on one line.
     fn child(&self, key: &str, value: &'a Value) -> Node<'a> {
-        let path = if self.path.is_empty() { key.to_string() } else { format!("{}.{key}", self.path) };
+        let path = if !is_identifier(key) {
+            format!("{}[{}]", self.path, quote(key))
+        } else if self.path.is_empty() {
+            key.to_string()
+        } else {
+            format!("{}.{key}", self.path)
+        };
         Node { value, path, file: self.file }
     }
 
@@ -441,6 +458,34 @@ impl<'a> Node<'a> {
             None => Ok(default),
         }
     }
+}
+
+fn is_identifier(key: &str) -> bool {
+    let mut chars = key.chars();
+    chars.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+/// `s` as a JSON string literal that is also one printable line: control
+/// characters and line separators are escaped (`\n`, `\u001b`).
+fn quote(s: &str) -> String {
+    let mut out = String::with_capacity(s.len() + 2);
+    out.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            '\r' => out.push_str("\\r"),
+            '\t' => out.push_str("\\t"),
+            c if c.is_control() || c == '\u{2028}' || c == '\u{2029}' => {
+                let _ = write!(out, "\\u{:04x}", c as u32);
+            }
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
 }
 
 fn type_name(v: &Value) -> &'static str {
