@@ -7,30 +7,11 @@
 //! pixel can then flip between objects. Their tolerance is measured (see
 //! F32_WITHIN_1 and F32_WITHIN_8) rather than assumed.
 
+mod common;
+
+use common::{F32_WITHIN_1, F32_WITHIN_8, F64_WITHIN_1, scenes};
 use sphere::engine::{self, Culling, Precision};
 use sphere::{Image, RenderOptions, Scene, Settings, render};
-use std::path::PathBuf;
-
-/// f64 engines: share of pixels within 1/255 of the baseline.
-const F64_WITHIN_1: f64 = 0.999;
-/// f32 engines: shares of channel values within 1/255 and within 8/255 of
-/// the f64 baseline. First measurement (80x45, all scenes, 2026-12-12): worst
-/// 0.9992 within 1/255 (reflective) and 0.9996 within 8/255 (showcase); the
-/// bounds keep a margin of a few pixels. A wrong f32 path misses them by far.
-const F32_WITHIN_1: f64 = 0.995;
-const F32_WITHIN_8: f64 = 0.999;
-
-fn scenes() -> Vec<(String, Scene)> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut v: Vec<_> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "json"))
-        .map(|p| (p.file_stem().unwrap().to_string_lossy().into_owned(), Scene::load(&p).unwrap()))
-        .collect();
-    v.sort_by(|a, b| a.0.cmp(&b.0));
-    v
-}
 
 fn render_with(scene: &Scene, engine: &str, precision: Precision) -> Image {
     render_culled(scene, engine, precision, Culling::Exact)

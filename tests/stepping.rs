@@ -3,35 +3,17 @@
 //! saves steps and, with exact culling, still gives the image of no culling
 //! to the last bit; the naive mode reproduces the SPHERE stall.
 
+mod common;
+
+use common::{F32_WITHIN_1, F32_WITHIN_8, F64_WITHIN_1, scenes, within};
 use sphere::engine::{self, Culling, Precision};
 use sphere::stepping::Stepping;
-use sphere::{Image, RenderOptions, Scene, Settings, render};
+use sphere::{RenderOptions, Scene, Settings, render};
 use std::path::PathBuf;
-
-fn scenes() -> Vec<(String, Scene)> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut v: Vec<_> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "json"))
-        .map(|p| (p.file_stem().unwrap().to_string_lossy().into_owned(), Scene::load(&p).unwrap()))
-        .collect();
-    v.sort_by(|a, b| a.0.cmp(&b.0));
-    v
-}
 
 fn run(scene: &Scene, settings: &Settings, engine: &str, precision: Precision, culling: Culling) -> sphere::Render {
     let options = RenderOptions { engine: engine.into(), precision, culling, ..RenderOptions::default() };
     render(scene, settings, &options, &|_| {}).unwrap()
-}
-
-/// Shares of 8-bit channel values within 1/255 and within 8/255.
-fn within(a: &Image, b: &Image) -> (f64, f64) {
-    let (x, y) = (a.to_srgb8(1.0), b.to_srgb8(1.0));
-    let share = |tol: i32| {
-        x.iter().zip(&y).filter(|(p, q)| (**p as i32 - **q as i32).abs() <= tol).count() as f64 / x.len() as f64
-    };
-    (share(1), share(8))
 }
 
 /// Every mode moves where a march stops by less than epsilon, so the image
@@ -51,10 +33,10 @@ fn every_mode_renders_the_scenes_as_the_default_does() {
                 for (mode, stepping) in Stepping::PRESETS {
                     let settings = Settings { stepping, ..base.clone() };
                     let image = run(&scene, &settings, e.name(), precision, Culling::Exact).image;
-                    let (w1, w8) = within(&reference, &image);
+                    let (w1, w8) = (within(&reference, &image, 1.0, 1), within(&reference, &image, 1.0, 8));
                     let ok = match precision {
-                        Precision::F64 => w1 >= 0.999,
-                        Precision::F32 => w1 >= 0.995 && w8 >= 0.999,
+                        Precision::F64 => w1 >= F64_WITHIN_1,
+                        Precision::F32 => w1 >= F32_WITHIN_1 && w8 >= F32_WITHIN_8,
                     };
                     if !ok || w1 < 1.0 {
                         println!(

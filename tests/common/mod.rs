@@ -1,5 +1,7 @@
 //! What the stress suite (`tests/stress.rs`) and the property tests
-//! (`tests/properties.rs`) check of every render.
+//! (`tests/properties.rs`) check of every render, and the agreement
+//! tolerances and scene list that `tests/agreement.rs` and
+//! `tests/stepping.rs` share.
 
 #![allow(dead_code)]
 
@@ -10,6 +12,25 @@ use sphere::{Image, Scene, Settings};
 /// f64 engines against the baseline: least share of 8-bit channel values
 /// within 1/255 (the bound of `tests/agreement.rs`).
 pub const F64_WITHIN_1: f64 = 0.999;
+/// f32 engines: shares of channel values within 1/255 and within 8/255 of
+/// the f64 baseline. First measurement (80x45, all scenes, 2026-12-12): worst
+/// 0.9992 within 1/255 (reflective) and 0.9996 within 8/255 (showcase); the
+/// bounds keep a margin of a few pixels. A wrong f32 path misses them by far.
+pub const F32_WITHIN_1: f64 = 0.995;
+pub const F32_WITHIN_8: f64 = 0.999;
+
+/// Every scene of `scenes/`, by file stem, sorted.
+pub fn scenes() -> Vec<(String, Scene)> {
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .map(|p| (p.file_stem().unwrap().to_string_lossy().into_owned(), Scene::load(&p).unwrap()))
+        .collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v
+}
 
 /// Share of 8-bit channel values within `tol`/255 over the whole image.
 pub fn within(a: &Image, b: &Image, exposure: f64, tol: i32) -> f64 {
