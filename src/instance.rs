@@ -39,6 +39,17 @@ impl<S: Sdf> Instance<S> {
             None => self.shape.distance(offset),
         }
     }
+
+    /// The world-frame gradient of [`Instance::distance`] where it is
+    /// constant ([`Sdf::constant_gradient`]): the local one rotated back
+    /// (the transpose of `to_local`).
+    pub fn constant_gradient(&self) -> Option<DVec3> {
+        let g = self.shape.constant_gradient()?;
+        Some(match &self.to_local {
+            Some(m) => m.transpose() * g,
+            None => g,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -69,5 +80,31 @@ mod tests {
         assert!((d(10.0, 3.0, 0.0) - 1.0).abs() < 1e-12);
         assert!((d(12.0, 0.0, 0.0) - 1.5).abs() < 1e-12);
         assert!((d(10.0, 0.0, 0.0) + 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_rotated_planes_constant_gradient_is_its_distances_gradient() {
+        use crate::sdf::Plane;
+        let normal = DVec3::new(0.3, -0.5, 0.8).normalize();
+        let plane = Plane { normal, displacement: -2.0 };
+        let object = Object {
+            shape: Shape::Plane(plane.clone()),
+            position: DVec3::new(1.0, -4.0, 7.0),
+            rotation: DVec3::new(31.0, -67.0, 120.0),
+            material: Material { color: DVec3::ONE, reflection: 0.0, shininess: 1.0 },
+        };
+        let inst = Instance::new(plane, &object, RotationConvention::Course);
+        let g = inst.constant_gradient().expect("a plane's gradient is constant");
+        let (p, h) = (DVec3::new(0.4, 2.0, -3.0), 1e-5);
+        let d = |q: DVec3| inst.distance(Vec3::<f64>::of(q));
+        let diff = DVec3::new(
+            d(p + DVec3::X * h) - d(p - DVec3::X * h),
+            d(p + DVec3::Y * h) - d(p - DVec3::Y * h),
+            d(p + DVec3::Z * h) - d(p - DVec3::Z * h),
+        ) / (2.0 * h);
+        assert!((g - diff).length() < 1e-9, "{g} against {diff}");
+        assert!((g - normal).length() > 0.1, "the rotation is applied");
+        let cube = Instance::new(Cuboid { half_extents: DVec3::ONE }, &object, RotationConvention::Course);
+        assert!(cube.constant_gradient().is_none());
     }
 }

@@ -7,6 +7,7 @@
 
 use crate::camera::Camera;
 use crate::film::Pixel;
+use crate::instance::Instance;
 use crate::real::{Real, Scalar};
 use crate::scene::{Material, Scene};
 use crate::settings::{Settings, Shadows};
@@ -57,6 +58,8 @@ pub struct Tracer<'a, R: Scalar, S> {
     stepper: Stepper<R>,
     /// The stepper of shadow rays (see [`crate::stepping::Stepping::for_shadows`]).
     shadow_stepper: Stepper<R>,
+    /// Per object, its gradient where that is constant (planes).
+    gradients: Vec<Option<Vec3<R>>>,
 }
 
 impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
@@ -70,6 +73,13 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
             camera: Camera::new(&scene.camera, settings.rotation_convention, settings.width, settings.height),
             stepper: Stepper::new(&stepping, settings.epsilon),
             shadow_stepper: Stepper::new(&stepping.for_shadows(settings.shadows), settings.epsilon),
+            gradients: scene
+                .objects
+                .iter()
+                .map(|o| {
+                    Instance::new(o.shape.clone(), o, settings.rotation_convention).constant_gradient().map(Vec3::of)
+                })
+                .collect(),
         }
     }
 
@@ -98,16 +108,13 @@ impl<'a, R: Scalar, S: SceneSdf<R>> Tracer<'a, R, S> {
     }
 
     /// Unit outward normal of object `id` at `p`: central differences of its
-    /// SDF with step h = epsilon (with the epsilon floor, at least a few
-    /// hundred roundoffs of |p|: [`Stepper::normal_step`]).
+    /// SDF ([`Stepper::gradient`]), or the plane's own normal.
     pub fn normal(&self, id: usize, p: Vec3<R>, c: &mut Counters) -> Vec3<R> {
-        let h = self.stepper.normal_step(p);
-        let f = |q: Vec3<R>| self.sdf.object(id, q);
-        let dx = Vec3::new(h, R::of(0.0), R::of(0.0));
-        let dy = Vec3::new(R::of(0.0), h, R::of(0.0));
-        let dz = Vec3::new(R::of(0.0), R::of(0.0), h);
+        if let Some(n) = self.gradients[id] {
+            return n;
+        }
         c.sdf_evals += 6;
-        let g = Vec3::new(f(p + dx) - f(p - dx), f(p + dy) - f(p - dy), f(p + dz) - f(p - dz));
+        let g = self.stepper.gradient(p, |q| self.sdf.object(id, q));
         let len = g.length();
         if len > R::of(0.0) && len.is_finite() { g * (R::of(1.0) / len) } else { Vec3::zero() }
     }

@@ -202,6 +202,31 @@ impl<R: Real> Stepper<R> {
         self.eps.max(self.normal_floor * p.abs().max_element())
     }
 
+    /// The gradient of `f` at `p` by central differences of step
+    /// [`Stepper::normal_step`], each divided by the span its two points
+    /// really have. `p ± h` rounds to the floats nearest it, and at |p| far
+    /// above h that moves each end by up to half the spacing of floats
+    /// there: dividing all three by the nominal 2h turned those roundings
+    /// into a tilt of the normal (0.3% in f32 on bench96, where |p| ≈ 30).
+    /// The span `(p + h) − (p − h)` of two floats that close is computed
+    /// exactly (Sterbenz), so the quotient no longer carries it.
+    #[inline(always)]
+    pub fn gradient(&self, p: Vec3<R>, mut f: impl FnMut(Vec3<R>) -> R) -> Vec3<R> {
+        let h = self.normal_step(p);
+        let zero = R::of(0.0);
+        let (dx, dy, dz) = (Vec3::new(h, zero, zero), Vec3::new(zero, h, zero), Vec3::new(zero, zero, h));
+        // A loop, not six calls: a caller's SDFs then inline once here, not
+        // six times (compile time of the SIMD kernels).
+        let points = [p + dx, p - dx, p + dy, p - dy, p + dz, p - dz];
+        let mut v = [zero; 6];
+        for (v, q) in v.iter_mut().zip(points) {
+            *v = f(q);
+        }
+        let span = |i: usize| points[i] - points[i + 1];
+        let (sx, sy, sz) = (span(0).x, span(2).y, span(4).z);
+        Vec3::new((v[0] - v[1]) / sx, (v[2] - v[3]) / sy, (v[4] - v[5]) / sz)
+    }
+
     /// How far off the surface at `p` a secondary ray starts:
     /// [`OFFSET_EPSILONS`] epsilons, and with the floor at least as many
     /// times [`OFFSET_ULPS`] roundoffs of |p|.

@@ -937,10 +937,7 @@ impl<'a> PacketTracer<'a> {
     #[inline(always)]
     fn normals_in<L: Packet>(&self, p: Vec3<L>, d: Vec3<L>, id: L, hit: L::Mask) -> Vec3<L> {
         let zero = L::of(0.0);
-        let h = Stepper::<L>::new(&self.stepping, self.settings.epsilon).normal_step(p);
-        let dx = Vec3::new(h, zero, zero);
-        let dy = Vec3::new(zero, h, zero);
-        let dz = Vec3::new(zero, zero, h);
+        let stepper = Stepper::<L>::new(&self.stepping, self.settings.epsilon);
         let mut g = Vec3::<L>::zero();
         // Each distinct object among the lanes is evaluated once for all of
         // them; lanes keep the gradient of their own object.
@@ -950,14 +947,10 @@ impl<'a> PacketTracer<'a> {
             let obj = id.lane(lane);
             let mine = todo & id.ge(L::of(obj)) & id.le(L::of(obj));
             let o = &self.objects[obj as usize];
-            // A loop, not six calls: each kernel then inlines the SDFs once
-            // here, not six times (compile time).
-            let points = [p + dx, p - dx, p + dy, p - dy, p + dz, p - dz];
-            let mut f = [zero; 6];
-            for (f, q) in f.iter_mut().zip(points) {
-                *f = o.distance(q);
-            }
-            let grad = Vec3::new(f[0] - f[1], f[2] - f[3], f[4] - f[5]);
+            let grad = match o.constant_gradient() {
+                Some(n) => Vec3::of(n),
+                None => stepper.gradient(p, |q| o.distance(q)),
+            };
             g = Vec3::select(mine, grad, g);
             todo = todo & !mine;
         }

@@ -32,6 +32,14 @@ use crate::vector::Vec3;
 pub trait Sdf {
     /// Signed distance from `p` (local coordinates) to the surface.
     fn distance<R: Real>(&self, p: Vec3<R>) -> R;
+
+    /// The gradient of [`Sdf::distance`] (local frame) where it is the same
+    /// everywhere, as for a plane: normals then need no differences, which
+    /// for a plane far from the origin cancel most of their digits (its
+    /// distance is a difference of two terms as large as |p|).
+    fn constant_gradient(&self) -> Option<glam::DVec3> {
+        None
+    }
 }
 
 /// The kinds of shape a scene can hold, with their parameters.
@@ -98,6 +106,13 @@ impl Sdf for Shape {
             Shape::Octahedron(s) => s.distance(p),
             Shape::BoxFrame(s) => s.distance(p),
             Shape::Mandelbulb(s) => s.distance(p),
+        }
+    }
+
+    fn constant_gradient(&self) -> Option<glam::DVec3> {
+        match self {
+            Shape::Plane(s) => s.constant_gradient(),
+            _ => None,
         }
     }
 }

@@ -15,6 +15,10 @@ impl Sdf for Plane {
     fn distance<R: Real>(&self, p: Vec3<R>) -> R {
         p.dot(Vec3::of(self.normal)) - R::of(self.displacement)
     }
+
+    fn constant_gradient(&self) -> Option<glam::DVec3> {
+        Some(self.normal)
+    }
 }
 
 #[cfg(test)]

@@ -23,10 +23,11 @@ def manifest():
 
 @pytest.fixture(scope="session")
 def render_vs_reference(sphere_bin, manifest, tmp_path_factory):
-    """render_vs_reference(name, scene=None, extra=()) -> metrics of our baseline f64 render of `scene` (default:
-    scenes/NAME.json) with `extra` flags, at the settings of reference NAME, against reference/NAME.exr."""
+    """render_vs_reference(name, scene=None, extra=(), engine="baseline", precision="f64") -> metrics of our render
+    of `scene` (default: scenes/NAME.json) with `extra` flags, at the settings of reference NAME, against
+    reference/NAME.exr."""
 
-    def run(name, scene=None, extra=()):
+    def run(name, scene=None, extra=(), engine="baseline", precision="f64"):
         entry = manifest["scenes"][name]
         out = tmp_path_factory.mktemp("ours") / f"{name}.exr"
         ours.render(
@@ -35,6 +36,8 @@ def render_vs_reference(sphere_bin, manifest, tmp_path_factory):
             size=(entry["width"], entry["height"]),
             spp=entry["spp"],
             shadows=None if "--shadows" in extra else entry["shadows"],
+            engine=engine,
+            precision=precision,
             extra=extra,
         )
         m, _ = metrics.compare_files(out, references.REFERENCES / f"{name}.exr")

@@ -1,5 +1,6 @@
 """Every scene in scenes/ has a committed reference, and our baseline f64 render matches it within the thresholds
-of sphere_tools/thresholds.py. The deliberately wrong variants must fail those same thresholds."""
+of sphere_tools/thresholds.py, as does the fast default (simd, f32). The deliberately wrong variants must fail
+those same thresholds."""
 
 import json
 
@@ -31,6 +32,16 @@ def test_matches_reference(name, render_vs_reference):
     print(f"{name}: {summary(m)}")
     failures = thresholds.check(name, m)
     assert not failures, f"{name}: " + "; ".join(failures) + "\n" + json.dumps(m, indent=1)
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_simd_f32_matches_reference_as_closely(name, render_vs_reference):
+    """Single precision is held to the f64 baseline's thresholds. Before the normals divided by their true spans and
+    planes took their own normal (docs/precision.md), bench96 failed here: FLIP 0.0035 against a bound of 0.00077."""
+    m = render_vs_reference(name, engine="simd", precision="f32")
+    print(f"{name} simd f32: {summary(m)}")
+    failures = thresholds.check(name, m)
+    assert not failures, f"{name} simd f32: " + "; ".join(failures) + "\n" + json.dumps(m, indent=1)
 
 
 def _swapped_cone(tmp_path):
