@@ -147,8 +147,10 @@ def cmd_sweep(args) -> int:
     if args.plot:
         sweep.plot(rows, Path(args.plot))
         print(f"wrote {args.plot}")
-    lines = sweep.summary(rows)
-    for line in lines:
+    noise, where = sweep.noise_band(rows)
+    print(f"timing noise {noise:.1%} ({where})")
+    lines = sweep.summary(rows, noise)
+    for line in lines + sweep.equal_error_speedups(rows):
         print(line)
     return 0 if all("NOT on the front" not in line for line in lines) else 1
 

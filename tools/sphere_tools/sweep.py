@@ -6,7 +6,8 @@ against FLIP per scene, and writes a CSV and a plot.
 
 The default settings (simd, the scene's own epsilon and step budget, `floor` stepping, the reference's spp) are
 marked in the table; `on_front` says whether a configuration is on the front, and `near_front` whether it is
-within the timing noise of it (no front point is both faster by more than the noise and at least as accurate)."""
+within the timing noise of it (no front point is both faster by more than the noise and at least as accurate). The
+noise is measured in the same run, as the spread of times among configurations that do the same work."""
 
 import csv
 import itertools
@@ -22,8 +23,8 @@ from sphere_tools import metrics, ours, references
 DEFAULT_STEPPING = "floor"
 DEFAULT_ENGINE = "simd"
 
-# A configuration within this factor of a front point's time counts as within noise of it: repeated medians of
-# the same render on this machine vary by a few percent (docs/benchmarks.md), and 5% keeps the verdict stable.
+# The timing noise when no two configurations of a sweep do the same work (see `noise_band`): repeated medians of
+# the same render on this machine vary by a few percent (docs/benchmarks.md).
 NOISE = 0.05
 
 
@@ -102,8 +103,38 @@ def render(scene_path: Path, entry: dict, c: Config, out: Path, threads: int | N
     return _stats(proc.stdout)
 
 
-def pareto(rows: list[Row]) -> None:
-    """Marks, per scene, the rows on the front of (time, FLIP), both smaller better, and those within NOISE of it."""
+def same_work(rows: list[Row]) -> list[list[Row]]:
+    """Groups of two or more rows that do the same work: one scene, engine, precision, epsilon, step budget and spp,
+    the same march and stall counts, and the same image (equal FLIP and PSNR). Stepping modes whose mitigations do
+    not act at a setting (`plain`, `floor` and `min-step` in f64 at the default epsilon) fall into one group, so the
+    spread of their times is the noise of the run."""
+    groups: dict[tuple, list[Row]] = {}
+    for r in rows:
+        c = r.config
+        key = (c.scene, c.engine, c.precision, c.epsilon, c.max_steps, c.spp, r.steps, r.stalls, r.flip, r.psnr)
+        groups.setdefault(key, []).append(r)
+    return [g for g in groups.values() if len(g) > 1]
+
+
+def noise_band(rows: list[Row]) -> tuple[float, str]:
+    """The timing noise of this run: the largest spread (slowest over fastest median, less 1) within a group of
+    configurations that do the same work, and where it was seen. `NOISE` when there is no such group."""
+    worst, where = None, ""
+    for g in same_work(rows):
+        times = [r.seconds for r in g]
+        spread = max(times) / min(times) - 1
+        if worst is None or spread > worst:
+            c = g[0].config
+            worst = spread
+            where = f"{c.scene} {c.precision} eps {c.epsilon:g} spp {c.spp}: {', '.join(r.config.stepping for r in g)}"
+    if worst is None:
+        return NOISE, "no two configurations do the same work: the fixed band"
+    return worst, where
+
+
+def pareto(rows: list[Row], noise: float = NOISE) -> None:
+    """Marks, per scene, the rows on the front of (time, FLIP), both smaller better, and those within `noise` of
+    it: no front point is both faster by more than that factor and at least as accurate."""
     for scene in {r.config.scene for r in rows}:
         mine = [r for r in rows if r.config.scene == scene]
         for r in mine:
@@ -117,8 +148,36 @@ def pareto(rows: list[Row]) -> None:
         front = [r for r in mine if r.on_front]
         for r in mine:
             r.near_front = r.on_front or not any(
-                q.seconds < r.seconds * (1 - NOISE) and q.flip <= r.flip for q in front
+                q.seconds < r.seconds * (1 - noise) and q.flip <= r.flip for q in front
             )
+
+
+def equal_error_speedups(rows: list[Row]) -> list[str]:
+    """Per scene and engine, what f32 buys over f64 at equal error: the f64 default's time over that of the fastest
+    f32 configuration at most as far from the reference (FLIP), and over the f32 default's, with both FLIPs."""
+    lines = []
+    for scene, engine in sorted({(r.config.scene, r.config.engine) for r in rows}):
+        mine = [r for r in rows if r.config.scene == scene and r.config.engine == engine]
+        base = [r for r in mine if r.default and r.config.precision == "f64"]
+        if not base:
+            continue
+        (b,) = base
+        f32 = [r for r in mine if r.config.precision == "f32"]
+        head = f"{scene} {engine}: f64 default {b.seconds:.4f} s, FLIP {b.flip:.5f}"
+        for d in (r for r in f32 if r.default):
+            head += f"; f32 default {b.seconds / d.seconds:.2f}x faster, FLIP {d.flip:.5f}"
+        good = [r for r in f32 if r.flip <= b.flip]
+        if good:
+            f = min(good, key=lambda r: r.seconds)
+            c = f.config
+            head += (
+                f"; at equal error (FLIP <= f64's) f32 is {b.seconds / f.seconds:.2f}x faster"
+                f" ({c.stepping}, eps {c.epsilon:g}, spp {c.spp}: {f.seconds:.4f} s, FLIP {f.flip:.5f})"
+            )
+        else:
+            head += "; no f32 configuration is as close to the reference"
+        lines.append(head)
+    return lines
 
 
 def sweep(
@@ -193,7 +252,7 @@ def sweep(
                 default=c in defaults,
             )
         )
-    pareto(rows)
+    pareto(rows, noise_band(rows)[0])
     return rows
 
 
@@ -259,8 +318,8 @@ def plot(rows: list[Row], path: Path) -> None:
     plt.close(fig)
 
 
-def summary(rows: list[Row]) -> list[str]:
-    """One line per default configuration: on the front, within noise of it, or not (with the point beating it)."""
+def summary(rows: list[Row], noise: float = NOISE) -> list[str]:
+    """One line per default configuration: on the front, within `noise` of it, or not (with the point beating it)."""
     lines = []
     for r in rows:
         if not r.default:
@@ -270,7 +329,7 @@ def summary(rows: list[Row]) -> list[str]:
         if r.on_front:
             lines.append(f"{head}: on the Pareto front")
         elif r.near_front:
-            lines.append(f"{head}: within {NOISE:.0%} of the front's time")
+            lines.append(f"{head}: within {noise:.1%} of the front's time")
         else:
             beats = min(
                 (q for q in rows if q.config.scene == c.scene and q.on_front and q.flip <= r.flip),

@@ -5,8 +5,8 @@ import csv
 from sphere_tools import cli, sweep
 
 
-def row(seconds, flip, scene="s", default=False, stepping="floor"):
-    c = sweep.Config(scene, "simd", "f32", stepping, 1e-4, 1000, 1)
+def row(seconds, flip, scene="s", default=False, stepping="floor", precision="f32"):
+    c = sweep.Config(scene, "simd", precision, stepping, 1e-4, 1000, 1)
     return sweep.Row(c, seconds, 1, flip, 30.0, 1.0, 0.0, 0, 0, default=default)
 
 
@@ -18,6 +18,28 @@ def test_pareto_marks_the_front_and_the_noise_band():
     assert [r.on_front for r in rows] == [True, True, False, False, True]
     # 1.02 s is within 5% of the 1.0 s front point, so within noise though dominated; 3.5 s is not.
     assert [r.near_front for r in rows] == [True, True, False, True, True]
+
+
+def test_the_noise_band_is_the_spread_among_configurations_doing_the_same_work():
+    plain, floor, relaxed = row(1.0, 0.1, stepping="plain"), row(1.04, 0.1), row(0.5, 0.2, stepping="relaxed")
+    noise, where = sweep.noise_band([plain, floor, relaxed])
+    assert abs(noise - 0.04) < 1e-12 and "plain, floor" in where, (noise, where)
+    # A different image (FLIP) or precision is different work: no group, the fixed band.
+    assert sweep.noise_band([plain, relaxed, row(1.5, 0.1, precision="f64")])[0] == sweep.NOISE
+    # A wider band keeps a point that a narrower one drops: 1.06 s against a 1.0 s front point at equal FLIP.
+    for noise, near in ((0.05, False), (0.08, True)):
+        front, slower = row(1.0, 0.1), row(1.06, 0.1, stepping="plain")
+        sweep.pareto([front, slower], noise)
+        assert slower.near_front is near
+
+
+def test_the_f32_speed_up_is_taken_at_equal_error():
+    f64 = row(2.0, 0.1, default=True, precision="f64")
+    f32_default, f32_fine = row(1.0, 0.3, default=True), row(1.6, 0.09, stepping="plain")
+    (line,) = sweep.equal_error_speedups([f64, f32_default, f32_fine, row(0.1, 0.5, stepping="naive")])
+    assert "f32 default 2.00x faster" in line and "f32 is 1.25x faster (plain" in line, line
+    (line,) = sweep.equal_error_speedups([f64, f32_default])
+    assert "no f32 configuration is as close" in line, line
 
 
 def test_summary_names_what_beats_a_default_off_the_front():
