@@ -52,7 +52,7 @@ pub struct BenchArgs {
     /// Precisions, comma-separated (default: f64; preset speedup: f64,f32).
     #[arg(long, value_delimiter = ',', value_parser = Precision::NAMES, value_name = "f64,f32")]
     precisions: Option<Vec<String>>,
-    /// Culling modes of the simd engine, comma-separated (default: exact;
+    /// Culling modes of the simd engine, comma-separated (default: bounded;
     /// preset scale: exact,bounded,off).
     #[arg(long, value_delimiter = ',', value_parser = ["exact", "bounded", "off"], value_name = "MODE,...")]
     cullings: Option<Vec<String>>,
@@ -162,7 +162,7 @@ fn plan(a: &BenchArgs) -> Result<Plan, Error> {
     let cullings = match (&a.cullings, preset) {
         (Some(c), _) => c.clone(),
         (None, Some(Preset::Scale)) => list(&["exact", "bounded", "off"]),
-        (None, _) => list(&["exact"]),
+        (None, _) => list(&[Culling::DEFAULT.name()]),
     };
     let cullings = cullings.iter().map(|c| Culling::from_name(c).expect("clap checked the name")).collect();
     let steppings = match &a.steppings {

@@ -130,7 +130,8 @@ fn specialization(scene: &Scene, counts: &[usize], out: &mut String) {
     let bounded = scene.objects.len() - counts[1];
     let _ = writeln!(
         out,
-        "  culling (default exact): {bounded} bounding balls in a hierarchy, {} half-spaces (planes)",
+        "  culling (default {}): {bounded} bounding balls in a hierarchy, {} half-spaces (planes)",
+        crate::engine::Culling::DEFAULT.name(),
         counts[1]
     );
 }

@@ -95,10 +95,11 @@ struct RenderArgs {
     /// Print render statistics.
     #[arg(long)]
     stats: bool,
-    /// How the simd engine skips objects: "exact" (default: only where a
-    /// bound proves them farther than the nearest, same image as "off"),
-    /// "bounded" (also those a step cannot reach: fewer steps, slightly
-    /// different image) or "off" (every object at every step).
+    /// How the simd engine skips objects: "bounded" (default: also those a
+    /// step cannot reach, so fewer steps; the image is that of "off" up to
+    /// rounding), "exact" (only where a bound proves them farther than the
+    /// nearest: the image of "off" to the bit) or "off" (every object at
+    /// every step).
     #[arg(long, value_parser = Culling::NAMES)]
     culling: Option<String>,
     /// The same as --culling off.
@@ -201,7 +202,7 @@ fn render(args: RenderArgs) -> Result<(), Error> {
         culling: match (&args.culling, args.no_culling) {
             (_, true) => Culling::Off,
             (Some(name), _) => Culling::from_name(name).expect("clap checked the name"),
-            (None, false) => Culling::Exact,
+            (None, false) => Culling::DEFAULT,
         },
         specialize: !args.no_specialization,
     };

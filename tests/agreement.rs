@@ -13,8 +13,9 @@ use common::{F32_WITHIN_1, F32_WITHIN_8, F64_WITHIN_1, scenes};
 use sphere::engine::{self, Culling, Precision};
 use sphere::{Image, RenderOptions, Scene, Settings, render};
 
+/// With the default culling (`Culling::DEFAULT`), as a user renders.
 fn render_with(scene: &Scene, engine: &str, precision: Precision) -> Image {
-    render_culled(scene, engine, precision, Culling::Exact)
+    render_culled(scene, engine, precision, Culling::DEFAULT)
 }
 
 fn render_culled(scene: &Scene, engine: &str, precision: Precision, culling: Culling) -> Image {

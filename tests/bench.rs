@@ -70,7 +70,7 @@ fn a_tiny_bench_writes_table_csv_and_json() {
     assert!(table.contains("baseline -> simd"), "{table}");
     assert!(table.contains("t1 -> t2"), "{table}");
     // A ratio names the culling mode it was taken at.
-    assert!(table.contains("simd f64 culling exact: t1 -> t2"), "{table}");
+    assert!(table.contains("simd f64 culling bounded: t1 -> t2"), "{table}");
     // Progress goes to stderr, one line per render (16 warm-ups, 32 timed).
     let progress = stderr(&out);
     assert_eq!(progress.lines().filter(|l| l.starts_with("warm-up")).count(), 16, "{progress}");
@@ -97,7 +97,7 @@ fn a_tiny_bench_writes_table_csv_and_json() {
             _ => assert!(vs.parse::<f64>().unwrap() > 0.0, "{row:?}"),
         }
         // The default culling of the engine that culls; none for the others.
-        let culling = if row[col("engine")] == "simd" { "exact" } else { "-" };
+        let culling = if row[col("engine")] == "simd" { "bounded" } else { "-" };
         assert_eq!(row[col("culling")], culling, "{row:?}");
         assert!(!row[col("isa")].is_empty() && !row[col("date")].is_empty());
     }

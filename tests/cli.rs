@@ -106,7 +106,7 @@ fn info_describes_the_scene() {
         "rotation skipped (identity): 2 of 2 objects",
         "reflection rays: none",
         "shadow rays: only toward lights in front",
-        "culling (default exact): 1 bounding balls in a hierarchy, 1 half-spaces",
+        "culling (default bounded): 1 bounding balls in a hierarchy, 1 half-spaces",
     ] {
         assert!(text.contains(key), "{key:?} missing in {text}");
     }

@@ -422,8 +422,14 @@ proptest! {
     fn renders_are_sane(desc in desc()) {
         let scene = desc.scene();
         for e in engine::engines() {
-            for precision in [Precision::F64, Precision::F32] {
-                let r = render_with(&scene, e.name(), precision, Culling::Exact);
+            for (precision, culling) in [Precision::F64, Precision::F32]
+                .into_iter()
+                .flat_map(|p| [(p, Culling::DEFAULT), (p, Culling::Exact)])
+            {
+                if e.name() != "simd" && culling != Culling::DEFAULT {
+                    continue;
+                }
+                let r = render_with(&scene, e.name(), precision, culling);
                 let c = r.stats.counters;
                 let bad = check(&scene, &scene.settings, &r.image, &c);
                 prop_assert!(bad.is_empty(), "{} {}: {bad:#?}\n{}", e.name(), precision.name(), desc.json());

@@ -47,9 +47,11 @@
 //! down to 0.01.
 //!
 //! Also, per scene: every engine's f64 image against the baseline's, with
-//! the tolerance of `tests/agreement.rs` (99.9% of values within 1/255),
+//! the tolerance of `tests/agreement.rs` (99.9% of values within 1/255; the
+//! simd engine with exact culling, which takes the baseline's steps, and
+//! with its default bounded culling at the measured `BOUNDED_WITHIN_1`),
 //! and the simd engine without culling against exact culling, bit for bit,
-//! in both precisions.
+//! in both precisions. Every render above but these uses the defaults.
 //!
 //! Run `cargo test --release --test stress -- --nocapture` for the figures.
 
@@ -107,23 +109,38 @@ fn stress(name: &str, scene: &Scene, engines: &[&dyn Engine], f32_within_1: f64)
         f64_images.push((e.name(), images.swap_remove(0)));
     }
     // The engines' f64 images against the first engine's (baseline), with
-    // the tolerance of `tests/agreement.rs`.
+    // the tolerance of `tests/agreement.rs`; the simd engine with exact
+    // culling, which marches as the baseline does. Its default, bounded
+    // culling, takes other steps and is held to BOUNDED_WITHIN_1 below.
+    let run_simd = |precision, culling| {
+        let options = RenderOptions { engine: "simd".into(), precision, culling, ..RenderOptions::default() };
+        render(scene, s, &options, &|_| {}).unwrap().image
+    };
     let (first, reference) = &f64_images[0];
     for (e, image) in &f64_images[1..] {
+        let (image, bound, label) = if *e == "simd" {
+            (&run_simd(Precision::F64, Culling::Exact), F64_WITHIN_1, "simd (exact culling)")
+        } else {
+            (image, F64_WITHIN_1, *e)
+        };
         let share = within(reference, image, s.exposure, 1);
-        println!("{name} {e} f64 vs {first} f64: within 1/255 {share:.4}");
-        if share < F64_WITHIN_1 {
-            failures.push(format!("{name} {e}: f64 within 1/255 of {first} {share:.4} < {F64_WITHIN_1}"));
+        println!("{name} {label} f64 vs {first} f64: within 1/255 {share:.4}");
+        if share < bound {
+            failures.push(format!("{name} {label}: f64 within 1/255 of {first} {share:.4} < {bound}"));
+        }
+    }
+    if let Some((_, bounded)) = f64_images.iter().find(|(e, _)| *e == "simd") {
+        assert_eq!(Culling::DEFAULT, Culling::Bounded, "the simd image above is the default's");
+        let share = within(reference, bounded, s.exposure, 1);
+        println!("{name} simd (bounded culling) f64 vs {first} f64: within 1/255 {share:.4}");
+        if share < BOUNDED_WITHIN_1 {
+            failures.push(format!("{name} simd bounded: f64 within 1/255 of {first} {share:.4} < {BOUNDED_WITHIN_1}"));
         }
     }
     // The simd engine without culling: the image of exact culling, to the bit.
     if engines.iter().any(|e| e.name() == "simd") {
         for precision in [Precision::F64, Precision::F32] {
-            let run = |culling| {
-                let options = RenderOptions { engine: "simd".into(), precision, culling, ..RenderOptions::default() };
-                render(scene, s, &options, &|_| {}).unwrap().image
-            };
-            let (on, off) = (run(Culling::Exact), run(Culling::Off));
+            let (on, off) = (run_simd(precision, Culling::Exact), run_simd(precision, Culling::Off));
             let differ = on.pixels.iter().zip(&off.pixels).filter(|(p, q)| p != q).count();
             if differ > 0 {
                 failures.push(format!("{name} simd {}: culling off changes {differ} pixels", precision.name()));
@@ -132,6 +149,16 @@ fn stress(name: &str, scene: &Scene, engines: &[&dyn Engine], f32_within_1: f64)
     }
     assert!(failures.is_empty(), "{failures:#?}");
 }
+
+/// Least share of f64 channel values within 1/255 of the baseline for the
+/// simd engine's default, bounded culling. Its steps stop at other points
+/// within epsilon of a surface, which moves the normal where a feature is
+/// not much larger than epsilon. Measured 2026-12-15 (87e4eeb+): every
+/// stress scene at or above 0.999 but two, the thin torus seen close
+/// (0.9969: 12 of 3,888 values off, by up to 0.02, where the 1e-3 tube's
+/// silhouette is hit 5e-5 elsewhere) and the 10,000 generated objects
+/// (0.9983); the bound is the worst less a few values.
+const BOUNDED_WITHIN_1: f64 = 0.995;
 
 fn stress_file(file: &str, f32_within_1: f64) {
     let scene = Scene::load(&dir().join(file)).unwrap();

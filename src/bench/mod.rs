@@ -301,7 +301,7 @@ pub fn run(plan: &Plan, event: &mut dyn FnMut(Event)) -> Result<Report> {
             engine: c.engine.clone(),
             precision: Precision::from_name(c.precision).expect("a precision name"),
             threads: Some(c.threads),
-            culling: Culling::from_name(c.culling).unwrap_or(Culling::Exact),
+            culling: Culling::from_name(c.culling).unwrap_or(Culling::DEFAULT),
             specialize: true,
         };
         let r = engine::render(s, &settings, &options, &|_| {})?;

@@ -78,6 +78,13 @@ pub enum Culling {
 impl Culling {
     pub const NAMES: [&'static str; 3] = ["off", "exact", "bounded"];
 
+    /// What renders use unless told otherwise. `Bounded`, because the sweep
+    /// of run time against error (`docs/precision.md`) puts `Exact` off the
+    /// Pareto front: on bench96 bounded is 4× faster at the same distance
+    /// from the reference. `Exact` stays for what must equal `Off` to the
+    /// bit (the agreement tests of culling).
+    pub const DEFAULT: Culling = Culling::Bounded;
+
     pub fn name(self) -> &'static str {
         match self {
             Culling::Off => "off",
@@ -157,7 +164,7 @@ impl Default for RenderOptions {
             engine: "baseline".to_string(),
             precision: Precision::F64,
             threads: None,
-            culling: Culling::Exact,
+            culling: Culling::DEFAULT,
             specialize: true,
         }
     }

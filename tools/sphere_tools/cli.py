@@ -132,6 +132,7 @@ def cmd_sweep(args) -> int:
     rows = sweep.sweep(
         scenes=args.scenes,
         engines=args.engines,
+        cullings=args.cullings,
         precisions=args.precisions,
         steppings=args.steppings,
         epsilons=args.epsilons,
@@ -260,6 +261,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--scenes", nargs="+", default=["showcase", "bench96"], help="scene names (default: showcase bench96)"
     )
     sw.add_argument("--engines", nargs="+", default=["simd"], help="engines (default: simd)")
+    sw.add_argument(
+        "--cullings", nargs="+", default=["bounded"], help="culling modes of the simd engine (default: bounded)"
+    )
     sw.add_argument("--precisions", nargs="+", default=["f32", "f64"], help="precisions (default: f32 f64)")
     sw.add_argument(
         "--steppings",

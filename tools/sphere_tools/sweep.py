@@ -1,5 +1,5 @@
-"""Run time against error: `sweep` renders scenes over a grid of settings (engine x precision x stepping mode x
-epsilon x maximum steps x samples per pixel), times each with `sphere render --stats` (median of interleaved
+"""Run time against error: `sweep` renders scenes over a grid of settings (engine x culling x precision x stepping
+mode x epsilon x maximum steps x samples per pixel), times each with `sphere render --stats` (median of interleaved
 repetitions: every configuration once per round, so drift of the machine spreads over all of them), scores each
 image against the scene's Mitsuba reference (FLIP, PSNR, least silhouette IoU), marks the Pareto front of time
 against FLIP per scene, and writes a CSV and a plot.
@@ -22,6 +22,9 @@ from sphere_tools import metrics, ours, references
 
 DEFAULT_STEPPING = "floor"
 DEFAULT_ENGINE = "simd"
+DEFAULT_CULLING = "bounded"
+# Only the simd engine culls; the others get this in the culling column.
+NO_CULLING = "-"
 
 # The timing noise when no two configurations of a sweep do the same work (see `noise_band`): repeated medians of
 # the same render on this machine vary by a few percent (docs/benchmarks.md).
@@ -32,6 +35,7 @@ NOISE = 0.05
 class Config:
     scene: str
     engine: str
+    culling: str
     precision: str
     stepping: str
     epsilon: float
@@ -83,6 +87,7 @@ def render(scene_path: Path, entry: dict, c: Config, out: Path, threads: int | N
         entry["shadows"],
         "--engine",
         c.engine,
+        *(["--culling", c.culling] if c.culling != NO_CULLING else []),
         "--precision",
         c.precision,
         "--stepping",
@@ -111,7 +116,19 @@ def same_work(rows: list[Row]) -> list[list[Row]]:
     groups: dict[tuple, list[Row]] = {}
     for r in rows:
         c = r.config
-        key = (c.scene, c.engine, c.precision, c.epsilon, c.max_steps, c.spp, r.steps, r.stalls, r.flip, r.psnr)
+        key = (
+            c.scene,
+            c.engine,
+            c.culling,
+            c.precision,
+            c.epsilon,
+            c.max_steps,
+            c.spp,
+            r.steps,
+            r.stalls,
+            r.flip,
+            r.psnr,
+        )
         groups.setdefault(key, []).append(r)
     return [g for g in groups.values() if len(g) > 1]
 
@@ -172,7 +189,8 @@ def equal_error_speedups(rows: list[Row]) -> list[str]:
             c = f.config
             head += (
                 f"; at equal error (FLIP <= f64's) f32 is {b.seconds / f.seconds:.2f}x faster"
-                f" ({c.stepping}, eps {c.epsilon:g}, spp {c.spp}: {f.seconds:.4f} s, FLIP {f.flip:.5f})"
+                f" ({c.stepping}, culling {c.culling}, eps {c.epsilon:g}, max steps {c.max_steps}, spp {c.spp}:"
+                f" {f.seconds:.4f} s, FLIP {f.flip:.5f})"
             )
         else:
             head += "; no f32 configuration is as close to the reference"
@@ -183,6 +201,7 @@ def equal_error_speedups(rows: list[Row]) -> list[str]:
 def sweep(
     scenes: list[str],
     engines: list[str],
+    cullings: list[str],
     precisions: list[str],
     steppings: list[str],
     epsilons: list[float] | None,
@@ -200,19 +219,21 @@ def sweep(
             raise ValueError(f"no reference for scene '{name}' (known: {', '.join(sorted(manifest['scenes']))})")
         entry = manifest["scenes"][name]
         own = _own_settings(references.REPO / entry["scene"])
-        for e, p, s, eps, n, spp in itertools.product(
-            engines,
+        pairs = [(e, k) for e in engines for k in (cullings if e == DEFAULT_ENGINE else [NO_CULLING])]
+        for (e, k), p, s, eps, n, spp in itertools.product(
+            pairs,
             precisions,
             steppings,
             epsilons or [own["epsilon"]],
             max_steps or [own["max_steps"]],
             spps or [entry["spp"]],
         ):
-            configs.append(Config(name, e, p, s, eps, n, spp))
+            configs.append(Config(name, e, k, p, s, eps, n, spp))
     defaults = {
         Config(
             name,
             DEFAULT_ENGINE,
+            DEFAULT_CULLING,
             p,
             DEFAULT_STEPPING,
             _own_settings(references.REPO / manifest["scenes"][name]["scene"])["epsilon"],
@@ -291,6 +312,8 @@ def plot(rows: list[Row], path: Path) -> None:
         mine = [r for r in rows if r.config.scene == scene]
         for r in mine:
             key = f"{r.config.precision} {r.config.stepping}"
+            if r.config.culling not in (DEFAULT_CULLING, NO_CULLING):
+                key += f" {r.config.culling} culling"
             colour = colours.setdefault(key, f"C{len(colours) % 10}")
             ax.scatter(r.seconds, r.flip, color=colour, s=18, alpha=0.8, label=key)
         front = sorted((r for r in mine if r.on_front), key=lambda r: r.seconds)

@@ -6,7 +6,7 @@ from sphere_tools import cli, sweep
 
 
 def row(seconds, flip, scene="s", default=False, stepping="floor", precision="f32"):
-    c = sweep.Config(scene, "simd", precision, stepping, 1e-4, 1000, 1)
+    c = sweep.Config(scene, "simd", "exact", precision, stepping, 1e-4, 1000, 1)
     return sweep.Row(c, seconds, 1, flip, 30.0, 1.0, 0.0, 0, 0, default=default)
 
 
@@ -53,19 +53,20 @@ def test_summary_names_what_beats_a_default_off_the_front():
 def test_a_small_sweep_of_the_sphere_scene(sphere_bin, tmp_path, capsys):
     out, plot = tmp_path / "sweep.csv", tmp_path / "sweep.png"
     args = ["sweep", "--scenes", "sphere", "--precisions", "f32", "f64", "--steppings", "floor", "naive"]
+    args += ["--cullings", "exact", "bounded"]
     args += ["--epsilons", "1e-4", "1e-2", "--reps", "2", "-o", str(out), "--plot", str(plot)]
     code = cli.main(args)
     text = capsys.readouterr().out
     rows = list(csv.DictReader(out.open()))
-    assert len(rows) == 2 * 2 * 2, text
-    assert {r["stepping"] for r in rows} == {"floor", "naive"}
+    assert len(rows) == 2 * 2 * 2 * 2, text
+    assert {r["stepping"] for r in rows} == {"floor", "naive"} and {r["culling"] for r in rows} == {"exact", "bounded"}
     assert all(float(r["seconds"]) > 0 and 0 <= float(r["flip"]) <= 1 and int(r["runs"]) == 2 for r in rows)
-    # Each precision has exactly one default: floor stepping at the scene's own epsilon (1e-4).
+    # Each precision has exactly one default: bounded culling, floor stepping at the scene's own epsilon (1e-4).
     defaults = [r for r in rows if r["default"] == "True"]
     assert sorted(r["precision"] for r in defaults) == ["f32", "f64"]
-    assert all(r["stepping"] == "floor" and float(r["epsilon"]) == 1e-4 for r in defaults)
+    assert all(r["stepping"] == "floor" and r["culling"] == "bounded" and float(r["epsilon"]) == 1e-4 for r in defaults)
     # A coarse epsilon stops marches early, off the surface: it must score worse than the default.
-    coarse = [r for r in rows if float(r["epsilon"]) == 1e-2 and r["stepping"] == "floor"]
+    coarse = [r for r in rows if float(r["epsilon"]) == 1e-2 and r["stepping"] == "floor" and r["culling"] == "bounded"]
     for d in defaults:
         (c,) = [r for r in coarse if r["precision"] == d["precision"]]
         assert float(c["flip"]) > float(d["flip"]), (c, d)
