@@ -28,25 +28,39 @@ fn every_mode_renders_the_scenes_as_the_default_does() {
     for (name, scene) in scenes() {
         let base = Settings { width: 64, height: 36, spp: 1, ..scene.settings.clone() };
         for precision in [Precision::F64, Precision::F32] {
-            for e in engine::engines() {
-                let reference = run(&scene, &base, e.name(), precision, Culling::Exact).image;
+            // The simd engine with both cullings: bounded steps change where
+            // marches stop, and must keep every mode's image too.
+            let runs = engine::engines().iter().flat_map(|e| {
+                let cullings: &[Culling] =
+                    if e.name() == "simd" { &[Culling::Exact, Culling::Bounded] } else { &[Culling::Exact] };
+                cullings.iter().map(move |&c| (e.name(), c))
+            });
+            for (engine_name, culling) in runs {
+                let label = format!("{engine_name} {}", culling.name());
+                let reference = run(&scene, &base, engine_name, precision, culling).image;
                 for (mode, stepping) in Stepping::PRESETS {
                     let settings = Settings { stepping, ..base.clone() };
-                    let image = run(&scene, &settings, e.name(), precision, Culling::Exact).image;
+                    let image = run(&scene, &settings, engine_name, precision, culling).image;
                     let (w1, w8) = (within(&reference, &image, 1.0, 1), within(&reference, &image, 1.0, 8));
+                    // The one measured exception: relaxed camera rays with
+                    // bounded steps stop elsewhere on soft_shadows' surfaces,
+                    // and its penumbrae (sampled from there) move: f64 0.9987
+                    // of values within 1/255, all within 8/255 (2026-12-15).
+                    let soft_relaxed_bounded =
+                        name == "soft_shadows" && mode == "relaxed" && culling == Culling::Bounded;
                     let ok = match precision {
+                        Precision::F64 if soft_relaxed_bounded => w1 >= 0.998 && w8 >= 1.0,
                         Precision::F64 => w1 >= F64_WITHIN_1,
                         Precision::F32 => w1 >= F32_WITHIN_1 && w8 >= F32_WITHIN_8,
                     };
                     if !ok || w1 < 1.0 {
                         println!(
-                            "{name:>13} {:>11} {} {mode:>8}: within 1/255 {w1:.4}, 8/255 {w8:.4}",
-                            e.name(),
+                            "{name:>13} {label:>19} {} {mode:>8}: within 1/255 {w1:.4}, 8/255 {w8:.4}",
                             precision.name()
                         );
                     }
                     if !ok {
-                        failures.push(format!("{name} {} {} {mode}: {w1:.4} {w8:.4}", e.name(), precision.name()));
+                        failures.push(format!("{name} {label} {} {mode}: {w1:.4} {w8:.4}", precision.name()));
                     }
                 }
             }

@@ -643,9 +643,17 @@ impl<'a> PacketTracer<'a> {
         let bounded = self.bounded;
         let mut near = Nearest::<L>::new();
         let (inf, ninf) = (L::of(f64::INFINITY), L::of(f64::NEG_INFINITY));
-        let behind = if bounded { L::select(active, t, inf).min_lane() } else { f64::NEG_INFINITY };
+        let relaxation = self.stepping.relaxation.max(self.shadow_stepping.relaxation);
+        // Bounds every ray has left cannot be hit again, except after an
+        // over-relaxed step: it may have jumped across a bound, and the check
+        // of that step (do the two points' unbounding spheres overlap?) needs
+        // the distance to what it jumped over. Skipping it there let relaxed
+        // steps pass through objects (found by the sweep: bench96's FLIP
+        // 0.022 against 0.0007, tests/stepping.rs).
+        let behind =
+            if bounded && relaxation <= 1.0 { L::select(active, t, inf).min_lane() } else { f64::NEG_INFINITY };
         let mut reach = f64::INFINITY;
-        let omega = L::of(self.stepping.relaxation.max(self.shadow_stepping.relaxation));
+        let omega = L::of(relaxation);
         for (slot, cand) in c.list.iter().enumerate() {
             if cand.span.enter > reach {
                 break;
