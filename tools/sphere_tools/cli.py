@@ -128,20 +128,24 @@ def cmd_track(args) -> int:
 def cmd_sweep(args) -> int:
     from sphere_tools import ours, sweep
 
-    ours.build()
-    rows = sweep.sweep(
-        scenes=args.scenes,
-        engines=args.engines,
-        cullings=args.cullings,
-        precisions=args.precisions,
-        steppings=args.steppings,
-        epsilons=args.epsilons,
-        max_steps=args.max_steps,
-        spps=args.spp,
-        reps=args.reps,
-        threads=args.threads,
-        log=print,
-    )
+    if args.from_csv:
+        rows = sweep.read_csv(Path(args.from_csv))
+        sweep.pareto(rows, sweep.noise_band(rows)[0])
+    else:
+        ours.build()
+        rows = sweep.sweep(
+            scenes=args.scenes,
+            engines=args.engines,
+            cullings=args.cullings,
+            precisions=args.precisions,
+            steppings=args.steppings,
+            epsilons=args.epsilons,
+            max_steps=args.max_steps,
+            spps=args.spp,
+            reps=args.reps,
+            threads=args.threads,
+            log=print,
+        )
     csv_path = Path(args.output)
     sweep.write_csv(rows, csv_path)
     print(f"wrote {csv_path} ({len(rows)} configurations)")
@@ -153,7 +157,7 @@ def cmd_sweep(args) -> int:
     lines = sweep.summary(rows, noise)
     for line in lines + sweep.equal_error_speedups(rows):
         print(line)
-    return 0 if all("NOT on the front" not in line for line in lines) else 1
+    return 0 if all("NOT on the" not in line for line in lines) else 1
 
 
 def cmd_history(args) -> int:
@@ -261,6 +265,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--scenes", nargs="+", default=["showcase", "bench96"], help="scene names (default: showcase bench96)"
     )
     sw.add_argument("--engines", nargs="+", default=["simd"], help="engines (default: simd)")
+    sw.add_argument(
+        "--from-csv",
+        metavar="CSV",
+        help="judge and plot the rows of an earlier sweep's CSV again instead of rendering (e.g. docs/sweep.csv)",
+    )
     sw.add_argument(
         "--cullings", nargs="+", default=["bounded"], help="culling modes of the simd engine (default: bounded)"
     )

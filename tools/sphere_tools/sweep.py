@@ -115,58 +115,62 @@ def same_work(rows: list[Row]) -> list[list[Row]]:
     spread of their times is the noise of the run."""
     groups: dict[tuple, list[Row]] = {}
     for r in rows:
-        c = r.config
-        key = (
-            c.scene,
-            c.engine,
-            c.culling,
-            c.precision,
-            c.epsilon,
-            c.max_steps,
-            c.spp,
-            r.steps,
-            r.stalls,
-            r.flip,
-            r.psnr,
-        )
-        groups.setdefault(key, []).append(r)
+        groups.setdefault(_work(r), []).append(r)
     return [g for g in groups.values() if len(g) > 1]
 
 
+def _work(r: Row) -> tuple:
+    """What identifies the work a row did (see `same_work`)."""
+    c = r.config
+    return (c.scene, c.engine, c.culling, c.precision, c.epsilon, c.max_steps, c.spp, r.steps, r.stalls, r.flip, r.psnr)
+
+
 def noise_band(rows: list[Row]) -> tuple[float, str]:
-    """The timing noise of this run: the largest spread (slowest over fastest median, less 1) within a group of
-    configurations that do the same work, and where it was seen. `NOISE` when there is no such group."""
-    worst, where = None, ""
+    """The timing noise of this run: the median, over the groups of configurations that do the same work, of each
+    group's spread (slowest over fastest median time, less 1), with the count and the largest. The median, not
+    the largest: renders of a tenth of a second spread by a third on this machine, and the largest would call
+    any gain noise. `NOISE` when no two configurations do the same work."""
+    spreads = []
     for g in same_work(rows):
         times = [r.seconds for r in g]
-        spread = max(times) / min(times) - 1
-        if worst is None or spread > worst:
-            c = g[0].config
-            worst = spread
-            where = f"{c.scene} {c.precision} eps {c.epsilon:g} spp {c.spp}: {', '.join(r.config.stepping for r in g)}"
-    if worst is None:
+        spreads.append(max(times) / min(times) - 1)
+    if not spreads:
         return NOISE, "no two configurations do the same work: the fixed band"
-    return worst, where
+    band = statistics.median(spreads)
+    return band, f"median spread of {len(spreads)} groups doing the same work; largest {max(spreads):.1%}"
+
+
+def _front(rows: list[Row]) -> list[Row]:
+    """The rows no other row beats on both time and FLIP (smaller is better on both)."""
+    return [
+        r
+        for r in rows
+        if not any(
+            q is not r and q.seconds <= r.seconds and q.flip <= r.flip and (q.seconds < r.seconds or q.flip < r.flip)
+            for q in rows
+        )
+    ]
 
 
 def pareto(rows: list[Row], noise: float = NOISE) -> None:
-    """Marks, per scene, the rows on the front of (time, FLIP), both smaller better, and those within `noise` of
-    it: no front point is both faster by more than that factor and at least as accurate."""
+    """Marks, per scene, the rows on the front of (time, FLIP) over every configuration (`on_front`, the plot's
+    line), and per scene and precision those within `noise` of that precision's front (`near_front`): no front
+    point is both faster by more than that factor and at least as accurate. The verdict on a default is taken
+    within its precision, which the user chooses (the CLI's default is f64); `summary` also says when the other
+    precision beats it."""
     for scene in {r.config.scene for r in rows}:
         mine = [r for r in rows if r.config.scene == scene]
-        for r in mine:
-            r.on_front = not any(
-                q is not r
-                and q.seconds <= r.seconds
-                and q.flip <= r.flip
-                and (q.seconds < r.seconds or q.flip < r.flip)
-                for q in mine
-            )
-        front = [r for r in mine if r.on_front]
-        for r in mine:
-            r.near_front = r.on_front or not any(
-                q.seconds < r.seconds * (1 - noise) and q.flip <= r.flip for q in front
-            )
+        for r in _front(mine):
+            r.on_front = True
+        for precision in {r.config.precision for r in mine}:
+            same = [r for r in mine if r.config.precision == precision]
+            front = _front(same)
+            for r in same:
+                # A point doing the same work (another name for the same computation) does not beat r: their
+                # difference in time is noise by construction.
+                r.near_front = r in front or not any(
+                    q.seconds < r.seconds * (1 - noise) and q.flip <= r.flip and _work(q) != _work(r) for q in front
+                )
 
 
 def equal_error_speedups(rows: list[Row]) -> list[str]:
@@ -289,6 +293,38 @@ def _own_settings(scene_path: Path) -> dict:
     return {"epsilon": float(eps.group(1).rstrip(",")), "max_steps": int(steps.group(1))}
 
 
+def read_csv(path: Path) -> list[Row]:
+    """Rows as `write_csv` wrote them, for judging or plotting a sweep again without rendering it again."""
+    rows = []
+    with open(path, newline="") as f:
+        for d in csv.DictReader(f):
+            c = Config(
+                d["scene"],
+                d["engine"],
+                d["culling"],
+                d["precision"],
+                d["stepping"],
+                float(d["epsilon"]),
+                int(d["max_steps"]),
+                int(d["spp"]),
+            )
+            rows.append(
+                Row(
+                    config=c,
+                    seconds=float(d["seconds"]),
+                    runs=int(d["runs"]),
+                    flip=float(d["flip"]),
+                    psnr=float(d["psnr"]),
+                    iou_min=float(d["iou_min"]),
+                    frac_gt1=float(d["frac_gt1"]),
+                    steps=int(d["steps"]),
+                    stalls=int(d["stalls"]),
+                    default=d["default"] == "True",
+                )
+            )
+    return rows
+
+
 def write_csv(rows: list[Row], path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     flat = [r.flat() for r in rows]
@@ -299,7 +335,7 @@ def write_csv(rows: list[Row], path: Path) -> None:
 
 
 def plot(rows: list[Row], path: Path) -> None:
-    """Per scene, FLIP against median time (log), the front as a line, the defaults circled."""
+    """Per scene, FLIP against median time (both log), the front as a line, the defaults circled."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -307,15 +343,26 @@ def plot(rows: list[Row], path: Path) -> None:
 
     scenes = sorted({r.config.scene for r in rows})
     fig, axes = plt.subplots(1, len(scenes), figsize=(6.5 * len(scenes), 5), squeeze=False)
-    colours = {}
+    # Colour: stepping mode; marker: precision; filled: the default culling, hollow: any other.
+    colours = {name: f"C{i}" for i, name in enumerate(sorted({r.config.stepping for r in rows}))}
+    markers = {"f32": "o", "f64": "s"}
     for ax, scene in zip(axes[0], scenes, strict=True):
         mine = [r for r in rows if r.config.scene == scene]
         for r in mine:
-            key = f"{r.config.precision} {r.config.stepping}"
-            if r.config.culling not in (DEFAULT_CULLING, NO_CULLING):
-                key += f" {r.config.culling} culling"
-            colour = colours.setdefault(key, f"C{len(colours) % 10}")
-            ax.scatter(r.seconds, r.flip, color=colour, s=18, alpha=0.8, label=key)
+            c = r.config
+            filled = c.culling in (DEFAULT_CULLING, NO_CULLING)
+            label = f"{c.precision} {c.stepping}" + ("" if filled else f", {c.culling} culling")
+            colour = colours[c.stepping]
+            ax.scatter(
+                r.seconds,
+                r.flip,
+                marker=markers.get(c.precision, "^"),
+                s=22,
+                alpha=0.8,
+                label=label,
+                facecolors=colour if filled else "none",
+                edgecolors=colour,
+            )
         front = sorted((r for r in mine if r.on_front), key=lambda r: r.seconds)
         ax.plot([r.seconds for r in front], [r.flip for r in front], "k-", lw=1, label="Pareto front")
         for r in mine:
@@ -329,6 +376,7 @@ def plot(rows: list[Row], path: Path) -> None:
                     textcoords="offset points",
                 )
         ax.set_xscale("log")
+        ax.set_yscale("log")
         ax.set_xlabel("median render time (s)")
         ax.set_ylabel("mean FLIP against the reference")
         ax.set_title(scene)
@@ -342,21 +390,33 @@ def plot(rows: list[Row], path: Path) -> None:
 
 
 def summary(rows: list[Row], noise: float = NOISE) -> list[str]:
-    """One line per default configuration: on the front, within `noise` of it, or not (with the point beating it)."""
+    """One line per default configuration: on the front (of all configurations), within `noise` of its precision's
+    front, or not (with the point of that precision beating it); and whether a configuration of another precision
+    beats it by more than the noise."""
     lines = []
     for r in rows:
         if not r.default:
             continue
         c = r.config
         head = f"{c.scene} default {c.precision}: {r.seconds:.4f} s, FLIP {r.flip:.5f}"
+        mine = [q for q in rows if q.config.scene == c.scene and q.config.precision == c.precision]
         if r.on_front:
-            lines.append(f"{head}: on the Pareto front")
+            line = f"{head}: on the Pareto front"
         elif r.near_front:
-            lines.append(f"{head}: within {noise:.1%} of the front's time")
+            line = f"{head}: within {noise:.1%} of the {c.precision} front's time"
         else:
-            beats = min(
-                (q for q in rows if q.config.scene == c.scene and q.on_front and q.flip <= r.flip),
-                key=lambda q: q.seconds,
-            )
-            lines.append(f"{head}: NOT on the front; {beats.config} takes {beats.seconds:.4f} s, FLIP {beats.flip:.5f}")
+            beats = min((q for q in _front(mine) if q.flip <= r.flip and _work(q) != _work(r)), key=lambda q: q.seconds)
+            line = f"{head}: NOT on the {c.precision} front; {beats.config} takes {beats.seconds:.4f} s, FLIP {beats.flip:.5f}"
+        others = [
+            q
+            for q in rows
+            if q.config.scene == c.scene
+            and q.config.precision != c.precision
+            and q.seconds < r.seconds * (1 - noise)
+            and q.flip <= r.flip
+        ]
+        if others:
+            q = min(others, key=lambda q: q.seconds)
+            line += f"; beaten in {q.config.precision} by {q.config} ({q.seconds:.4f} s, FLIP {q.flip:.5f})"
+        lines.append(line)
     return lines

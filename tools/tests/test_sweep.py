@@ -23,14 +23,24 @@ def test_pareto_marks_the_front_and_the_noise_band():
 def test_the_noise_band_is_the_spread_among_configurations_doing_the_same_work():
     plain, floor, relaxed = row(1.0, 0.1, stepping="plain"), row(1.04, 0.1), row(0.5, 0.2, stepping="relaxed")
     noise, where = sweep.noise_band([plain, floor, relaxed])
-    assert abs(noise - 0.04) < 1e-12 and "plain, floor" in where, (noise, where)
+    assert abs(noise - 0.04) < 1e-12 and "1 groups" in where, (noise, where)
+    # The median over groups: spreads 4%, 10% and 50% give 10%.
+    others = [row(2.0, 0.3), row(2.2, 0.3, stepping="plain"), row(3.0, 0.4), row(4.5, 0.4, stepping="plain")]
+    noise, where = sweep.noise_band([plain, floor, relaxed, *others])
+    assert abs(noise - 0.10) < 1e-12 and "largest 50.0%" in where, (noise, where)
     # A different image (FLIP) or precision is different work: no group, the fixed band.
     assert sweep.noise_band([plain, relaxed, row(1.5, 0.1, precision="f64")])[0] == sweep.NOISE
-    # A wider band keeps a point that a narrower one drops: 1.06 s against a 1.0 s front point at equal FLIP.
+    # A wider band keeps a point that a narrower one drops: 1.06 s against a 1.0 s front point at equal FLIP
+    # (steps differ: other work).
     for noise, near in ((0.05, False), (0.08, True)):
         front, slower = row(1.0, 0.1), row(1.06, 0.1, stepping="plain")
+        slower.steps = 7
         sweep.pareto([front, slower], noise)
         assert slower.near_front is near
+    # The same work is never beaten, however far apart its times: they differ by noise alone.
+    front, same = row(1.0, 0.1), row(1.5, 0.1, stepping="plain")
+    sweep.pareto([front, same], 0.05)
+    assert same.near_front
 
 
 def test_the_f32_speed_up_is_taken_at_equal_error():
@@ -47,7 +57,17 @@ def test_summary_names_what_beats_a_default_off_the_front():
     rows = [best, default]
     sweep.pareto(rows)
     (line,) = sweep.summary(rows)
-    assert "NOT on the front" in line and "relaxed" in line, line
+    assert "NOT on the f32 front" in line and "relaxed" in line, line
+
+
+def test_a_default_is_judged_within_its_precision_and_told_when_the_other_beats_it():
+    f64_default, f64_other = row(2.0, 0.1, default=True, precision="f64"), row(2.05, 0.1, precision="f64")
+    f32_better = row(1.0, 0.05)
+    rows = [f64_default, f64_other, f32_better]
+    sweep.pareto(rows)
+    assert not f64_default.on_front and f64_default.near_front
+    (line,) = sweep.summary(rows)
+    assert "within 5.0% of the f64 front" in line and "beaten in f32" in line, line
 
 
 def test_a_small_sweep_of_the_sphere_scene(sphere_bin, tmp_path, capsys):
@@ -72,4 +92,10 @@ def test_a_small_sweep_of_the_sphere_scene(sphere_bin, tmp_path, capsys):
         assert float(c["flip"]) > float(d["flip"]), (c, d)
     assert any(r["on_front"] == "True" for r in rows)
     assert plot.read_bytes().startswith(b"\x89PNG")
+    # Judged again from its CSV, the sweep writes the same table and prints the same verdicts.
+    code_again = cli.main(["sweep", "--from-csv", str(out), "-o", str(tmp_path / "again.csv"), "--plot", ""])
+    text_again = capsys.readouterr().out
+    assert list(csv.DictReader((tmp_path / "again.csv").open())) == rows
+    verdicts = [line for line in text.splitlines() if " default " in line]
+    assert verdicts == [line for line in text_again.splitlines() if " default " in line] and code_again == code
     assert code in (0, 1) and ("default f32" in text and "default f64" in text), text
