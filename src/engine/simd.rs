@@ -652,10 +652,14 @@ impl<'a> PacketTracer<'a> {
         // 0.022 against 0.0007, tests/stepping.rs).
         let behind =
             if bounded && relaxation <= 1.0 { L::select(active, t, inf).min_lane() } else { f64::NEG_INFINITY };
-        let mut reach = f64::INFINITY;
+        // Per lane, how far this step can reach (−inf on inactive lanes). A
+        // candidate entered beyond every lane's reach ends the list: a lane
+        // compare, not a horizontal maximum per evaluated candidate (those
+        // took 8% of a bench96 render, `perf record`).
+        let mut reach = L::of(f64::INFINITY);
         let omega = L::of(relaxation);
         for (slot, cand) in c.list.iter().enumerate() {
-            if cand.span.enter > reach {
+            if bounded && !reach.ge(L::of(cand.span.enter)).any() {
                 break;
             }
             if cand.span.leave < behind {
@@ -663,7 +667,7 @@ impl<'a> PacketTracer<'a> {
             }
             near.offer(cand.object, slot, self.objects[cand.object as usize].distance(p));
             if bounded {
-                reach = L::select(active, t + near.best * omega, ninf).max_lane();
+                reach = L::select(active, t + near.best * omega, ninf);
             }
         }
         (near.best, near.id, near.evaluated)
