@@ -58,9 +58,4 @@ impl Image {
     pub fn to_srgb8(&self, exposure: f64) -> Vec<u8> {
         self.pixels.iter().flat_map(|p| p.rgb.map(|c| crate::shading::tone_map(c, exposure))).collect()
     }
-
-    /// One channel as a plane, for the EXR writer.
-    pub fn plane(&self, channel: impl Fn(&Pixel) -> f32) -> Vec<f32> {
-        self.pixels.iter().map(channel).collect()
-    }
 }

@@ -76,29 +76,33 @@ fn write_ppm(path: &Path, image: &Image, exposure: f64) -> Result<()> {
     std::fs::write(path, out).map_err(|e| Error::io(path, &e))
 }
 
+/// Writes the film straight from `image`: the writer asks for each pixel as
+/// it fills a block, so nothing but the blocks in flight is held besides the
+/// film. (Per-channel copies of the whole image, the first version, doubled
+/// the peak memory at 7680x4320: 71 bytes per pixel against 39 for PNG.)
 fn write_exr(path: &Path, image: &Image) -> Result<()> {
-    use exr::prelude::{
-        AnyChannel, AnyChannels, Encoding, FlatSamples, Layer, LayerAttributes, SmallVec, WritableImage,
-    };
-    let plane =
-        |name: &str, f: &dyn Fn(&crate::film::Pixel) -> f32| AnyChannel::new(name, FlatSamples::F32(image.plane(f)));
-    let channels: SmallVec<[AnyChannel<FlatSamples>; 4]> = [
-        plane("R", &|p| p.rgb[0]),
-        plane("G", &|p| p.rgb[1]),
-        plane("B", &|p| p.rgb[2]),
-        plane(EXR_AOV_CHANNELS[0], &|p| p.depth),
-        plane(EXR_AOV_CHANNELS[1], &|p| p.normal[0]),
-        plane(EXR_AOV_CHANNELS[2], &|p| p.normal[1]),
-        plane(EXR_AOV_CHANNELS[3], &|p| p.normal[2]),
-        plane(EXR_AOV_CHANNELS[4], &|p| p.object_id),
-        plane(EXR_AOV_CHANNELS[5], &|p| p.steps),
-        plane(EXR_AOV_CHANNELS[6], &|p| p.stalls),
-    ]
-    .into_iter()
-    .collect();
-    let size = (image.width as usize, image.height as usize);
-    let layer =
-        Layer::new(size, LayerAttributes::named("sphere"), Encoding::SMALL_LOSSLESS, AnyChannels::sort(channels));
+    use exr::prelude::{Encoding, Layer, LayerAttributes, SpecificChannels, Vec2, WritableImage};
+    let width = image.width as usize;
+    let [depth, nx, ny, nz, id, steps, stalls] = EXR_AOV_CHANNELS;
+    let channels = SpecificChannels::build()
+        .with_channel("R")
+        .with_channel("G")
+        .with_channel("B")
+        .with_channel(depth)
+        .with_channel(nx)
+        .with_channel(ny)
+        .with_channel(nz)
+        .with_channel(id)
+        .with_channel(steps)
+        .with_channel(stalls)
+        .with_pixel_fn(|pos: Vec2<usize>| {
+            let p = &image.pixels[pos.y() * width + pos.x()];
+            let [r, g, b] = p.rgb;
+            let [x, y, z] = p.normal;
+            (r, g, b, p.depth, x, y, z, p.object_id, p.steps, p.stalls)
+        });
+    let size = (width, image.height as usize);
+    let layer = Layer::new(size, LayerAttributes::named("sphere"), Encoding::SMALL_LOSSLESS, channels);
     exr::prelude::Image::from_layer(layer)
         .write()
         .to_file(path)
