@@ -116,17 +116,19 @@ fn stress(name: &str, scene: &Scene, engines: &[&dyn Engine], f32_within_1: f64)
         let options = RenderOptions { engine: "simd".into(), precision, culling, ..RenderOptions::default() };
         render(scene, s, &options, &|_| {}).unwrap().image
     };
+    // The simd engine with exact culling, f64 and f32, rendered once for
+    // both checks below.
+    let precisions = [Precision::F64, Precision::F32];
+    let has_simd = engines.iter().any(|e| e.name() == "simd");
+    let exact: Vec<_> =
+        if has_simd { precisions.iter().map(|&p| run_simd(p, Culling::Exact)).collect() } else { vec![] };
     let (first, reference) = &f64_images[0];
     for (e, image) in &f64_images[1..] {
-        let (image, bound, label) = if *e == "simd" {
-            (&run_simd(Precision::F64, Culling::Exact), F64_WITHIN_1, "simd (exact culling)")
-        } else {
-            (image, F64_WITHIN_1, *e)
-        };
+        let (image, label) = if *e == "simd" { (&exact[0], "simd (exact culling)") } else { (image, *e) };
         let share = within(reference, image, s.exposure, 1);
         println!("{name} {label} f64 vs {first} f64: within 1/255 {share:.4}");
-        if share < bound {
-            failures.push(format!("{name} {label}: f64 within 1/255 of {first} {share:.4} < {bound}"));
+        if share < F64_WITHIN_1 {
+            failures.push(format!("{name} {label}: f64 within 1/255 of {first} {share:.4} < {F64_WITHIN_1}"));
         }
     }
     if let Some((_, bounded)) = f64_images.iter().find(|(e, _)| *e == "simd") {
@@ -138,13 +140,11 @@ fn stress(name: &str, scene: &Scene, engines: &[&dyn Engine], f32_within_1: f64)
         }
     }
     // The simd engine without culling: the image of exact culling, to the bit.
-    if engines.iter().any(|e| e.name() == "simd") {
-        for precision in [Precision::F64, Precision::F32] {
-            let (on, off) = (run_simd(precision, Culling::Exact), run_simd(precision, Culling::Off));
-            let differ = on.pixels.iter().zip(&off.pixels).filter(|(p, q)| p != q).count();
-            if differ > 0 {
-                failures.push(format!("{name} simd {}: culling off changes {differ} pixels", precision.name()));
-            }
+    for (precision, on) in precisions.into_iter().zip(&exact) {
+        let off = run_simd(precision, Culling::Off);
+        let differ = on.pixels.iter().zip(&off.pixels).filter(|(p, q)| p != q).count();
+        if differ > 0 {
+            failures.push(format!("{name} simd {}: culling off changes {differ} pixels", precision.name()));
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
