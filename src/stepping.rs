@@ -208,8 +208,10 @@ impl<R: Real> Stepper<R> {
     /// above h that moves each end by up to half the spacing of floats
     /// there: dividing all three by the nominal 2h turned those roundings
     /// into a tilt of the normal (0.3% in f32 on bench96, where |p| ≈ 30).
-    /// The span `(p + h) − (p − h)` of two floats that close is computed
-    /// exactly (Sterbenz), so the quotient no longer carries it.
+    /// The span `(p + h) − (p − h)` is computed exactly where |p| is well
+    /// above h (two floats within a factor of 2: Sterbenz), and to a
+    /// relative roundoff elsewhere, so the quotient no longer carries the
+    /// rounding of the points.
     #[inline(always)]
     pub fn gradient(&self, p: Vec3<R>, mut f: impl FnMut(Vec3<R>) -> R) -> Vec3<R> {
         let h = self.normal_step(p);

@@ -130,7 +130,6 @@ def cmd_sweep(args) -> int:
 
     if args.from_csv:
         rows = sweep.read_csv(Path(args.from_csv))
-        sweep.pareto(rows, sweep.noise_band(rows)[0])
     else:
         ours.build()
         rows = sweep.sweep(
@@ -146,13 +145,15 @@ def cmd_sweep(args) -> int:
             threads=args.threads,
             log=print,
         )
+    # Judged here, for a fresh sweep and a CSV read back alike.
+    noise, where = sweep.noise_band(rows)
+    sweep.pareto(rows, noise)
     csv_path = Path(args.output)
     sweep.write_csv(rows, csv_path)
     print(f"wrote {csv_path} ({len(rows)} configurations)")
     if args.plot:
         sweep.plot(rows, Path(args.plot))
         print(f"wrote {args.plot}")
-    noise, where = sweep.noise_band(rows)
     print(f"timing noise {noise:.1%} ({where})")
     lines = sweep.summary(rows, noise)
     for line in lines + sweep.equal_error_speedups(rows):

@@ -215,7 +215,8 @@ def sweep(
     threads: int | None = None,
     log=print,
 ) -> list[Row]:
-    """Renders every configuration `reps` times, interleaved, and scores the last image of each."""
+    """Renders every configuration `reps` times, interleaved, and scores the last image of each. The rows are not
+    yet judged: `pareto` marks the front, with the noise band of `noise_band`."""
     manifest = references.load_manifest()
     configs = []
     for name in scenes:
@@ -277,7 +278,6 @@ def sweep(
                 default=c in defaults,
             )
         )
-    pareto(rows, noise_band(rows)[0])
     return rows
 
 

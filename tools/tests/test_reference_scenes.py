@@ -26,12 +26,16 @@ def test_every_scene_has_a_current_reference(manifest):
         assert name in thresholds.THRESHOLDS, f"no thresholds for {name} in tools/sphere_tools/thresholds.py"
 
 
+def _check(name, label, m):
+    """Prints the metrics and asserts the thresholds of scene `name`."""
+    print(f"{name}{label}: {summary(m)}")
+    failures = thresholds.check(name, m)
+    assert not failures, f"{name}{label}: " + "; ".join(failures) + "\n" + json.dumps(m, indent=1)
+
+
 @pytest.mark.parametrize("name", SCENES)
 def test_matches_reference(name, render_vs_reference):
-    m = render_vs_reference(name)
-    print(f"{name}: {summary(m)}")
-    failures = thresholds.check(name, m)
-    assert not failures, f"{name}: " + "; ".join(failures) + "\n" + json.dumps(m, indent=1)
+    _check(name, "", render_vs_reference(name))
 
 
 @pytest.mark.parametrize("name", SCENES)
@@ -41,19 +45,13 @@ def test_simd_f32_matches_reference_as_closely(name, render_vs_reference):
     (docs/precision.md), bench96 failed here: FLIP 0.0035 against a bound of 0.00077. With the default bounded
     culling, f32 boxframe misses one bound by one pixel (interior values off by > 8/255: 0.000257 against
     0.000255), so this test does not claim it."""
-    m = render_vs_reference(name, engine="simd", precision="f32", extra=["--culling", "exact"])
-    print(f"{name} simd f32: {summary(m)}")
-    failures = thresholds.check(name, m)
-    assert not failures, f"{name} simd f32: " + "; ".join(failures) + "\n" + json.dumps(m, indent=1)
+    _check(name, " simd f32", render_vs_reference(name, engine="simd", precision="f32", extra=["--culling", "exact"]))
 
 
 @pytest.mark.parametrize("name", SCENES)
 def test_simd_default_matches_reference(name, render_vs_reference):
     """The fast engine as a user runs it (bounded culling), in f64, within the baseline's thresholds."""
-    m = render_vs_reference(name, engine="simd", precision="f64")
-    print(f"{name} simd f64: {summary(m)}")
-    failures = thresholds.check(name, m)
-    assert not failures, f"{name} simd f64: " + "; ".join(failures) + "\n" + json.dumps(m, indent=1)
+    _check(name, " simd f64", render_vs_reference(name, engine="simd", precision="f64"))
 
 
 def _swapped_cone(tmp_path):
