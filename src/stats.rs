@@ -14,6 +14,10 @@ pub struct Counters {
     pub reflection_rays: u64,
     /// March steps of all rays.
     pub steps: u64,
+    /// Lanes of the packet steps of a packet engine (a packet step of L lanes
+    /// counts L, active or not); 0 for the scalar engines. `steps` over this
+    /// is the lanes' occupancy: what packet divergence costs.
+    pub lane_slots: u64,
     /// Evaluations of one object's SDF (a step over k objects counts k; a
     /// normal counts 6).
     pub sdf_evals: u64,
@@ -43,6 +47,7 @@ impl AddAssign for Counters {
         self.shadow_rays += o.shadow_rays;
         self.reflection_rays += o.reflection_rays;
         self.steps += o.steps;
+        self.lane_slots += o.lane_slots;
         self.sdf_evals += o.sdf_evals;
         self.rays_at_step_limit += o.rays_at_step_limit;
         self.stalls += o.stalls;
@@ -69,7 +74,7 @@ impl Stats {
         format!(
             "wall time: {secs:.3} s ({threads} threads)\n\
              rays: {rays} (primary {p}, shadow {s}, reflection {r})\n\
-             march steps: {steps} ({spr:.2} per ray)\n\
+             march steps: {steps} ({spr:.2} per ray){occupancy}\n\
              sdf evaluations: {evals} ({epp:.1} per pixel)\n\
              rays at step limit: {rl}\n\
              pixels at step limit: {pl} of {pixels}\n\
@@ -81,6 +86,11 @@ impl Stats {
             r = c.reflection_rays,
             steps = c.steps,
             spr = per(c.steps, rays),
+            occupancy = if c.lane_slots == 0 {
+                String::new()
+            } else {
+                format!(", packet lanes {:.1}% busy", 100.0 * per(c.steps, c.lane_slots))
+            },
             evals = c.sdf_evals,
             epp = per(c.sdf_evals, pixels),
             rl = c.rays_at_step_limit,

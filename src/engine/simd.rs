@@ -921,6 +921,7 @@ impl<'a> PacketTracer<'a> {
             }
             let (dist, nearest, n) = self.nearest(walk.point(&st, o, d), d, t, active, c);
             px.steps += L::select(active, one, zero);
+            px.counters.lane_slots += L::LANES as u64;
             evals += L::select(active, L::of(n as f64), zero);
             let step = walk.advance(&st, d, dist, max_t, active);
             hit = hit | step.hit;
@@ -1020,6 +1021,7 @@ impl<'a> PacketTracer<'a> {
             }
             let (d, _, n) = self.nearest(walk.point(&st, q, l), l, t, active, c);
             px.steps += L::select(active, one, zero);
+            px.counters.lane_slots += L::LANES as u64;
             evals += L::select(active, L::of(n as f64), zero);
             let step = walk.advance(&st, l, d, dist, active);
             vis = L::select(step.hit, zero, vis);
