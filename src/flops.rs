@@ -109,6 +109,11 @@ macro_rules! counted {
                 Counted(self.0.abs())
             }
             #[inline(always)]
+            fn floor(self) -> Self {
+                add(1);
+                Counted(self.0.floor())
+            }
+            #[inline(always)]
             fn min(self, o: Self) -> Self {
                 add(1);
                 Counted(Real::min(self.0, o.0))

@@ -1,6 +1,6 @@
 //! An object placed in the world: a shape and the transform into its frame.
 
-use crate::real::Real;
+use crate::real::{Constant, Real};
 use crate::rotation::RotationConvention;
 use crate::scene::Object;
 use crate::sdf::Sdf;
@@ -16,27 +16,48 @@ pub struct Instance<S> {
     pub position: DVec3,
     /// `None` when the rotation is the identity and is skipped.
     pub to_local: Option<DMat3>,
+    /// `position` and the rows of `to_local` as the distance reads them
+    /// (see [`Constant`]).
+    offset: [Constant; 3],
+    rows: Option<[[Constant; 3]; 3]>,
 }
 
 impl<S: Sdf> Instance<S> {
     /// Always applies the rotation matrix, even the identity (the baseline's
     /// way: no special cases).
     pub fn new(shape: S, object: &Object, convention: RotationConvention) -> Self {
-        Instance { shape, position: object.position, to_local: Some(convention.world_to_local(object.rotation)) }
+        Instance::placed(shape, object.position, Some(convention.world_to_local(object.rotation)))
     }
 
     /// Skips the rotation of objects whose rotation is exactly the identity.
     pub fn skipping_identity(shape: S, object: &Object, convention: RotationConvention) -> Self {
         let m = convention.world_to_local(object.rotation);
-        Instance { shape, position: object.position, to_local: (m != DMat3::IDENTITY).then_some(m) }
+        Instance::placed(shape, object.position, (m != DMat3::IDENTITY).then_some(m))
+    }
+
+    fn placed(shape: S, position: DVec3, to_local: Option<DMat3>) -> Self {
+        let c = |v: DVec3| v.to_array().map(Constant::new);
+        Instance {
+            shape,
+            position,
+            to_local,
+            offset: c(position),
+            // Row i of the matrix is (x_axis[i], y_axis[i], z_axis[i]).
+            rows: to_local.map(|m| [0, 1, 2].map(|i| c(m.row(i)))),
+        }
     }
 
     #[inline(always)]
     pub fn distance<R: Real>(&self, p: Vec3<R>) -> R {
-        let offset = p - Vec3::of(self.position);
-        match &self.to_local {
-            Some(m) => self.shape.distance(offset.transform(m)),
-            None => self.shape.distance(offset),
+        let [x, y, z] = self.offset.map(R::constant);
+        let q = p - Vec3::new(x, y, z);
+        match &self.rows {
+            // As `Vec3::transform`, term by term.
+            Some(rows) => {
+                let row = |r: &[Constant; 3]| q.x * R::constant(r[0]) + q.y * R::constant(r[1]) + q.z * R::constant(r[2]);
+                self.shape.distance(Vec3::new(row(&rows[0]), row(&rows[1]), row(&rows[2])))
+            }
+            None => self.shape.distance(q),
         }
     }
 

@@ -54,12 +54,22 @@ pub trait Real:
     /// A constant (in every lane). Constants cost no arithmetic.
     fn of(v: f64) -> Self;
 
+    /// A stored constant (in every lane), taken in the precision the type
+    /// computes in. The same value as `of(c.wide())`, without the
+    /// conversion where that is single.
+    #[inline(always)]
+    fn constant(c: Constant) -> Self {
+        Self::of(c.wide())
+    }
+
     /// Half the spacing of the type's floats at 1 (2^-24 for f32, 2^-53 for
     /// f64): at t the spacing is at most `2 · UNIT_ROUNDOFF · t`.
     const UNIT_ROUNDOFF: f64;
 
     fn sqrt(self) -> Self;
     fn abs(self) -> Self;
+    /// The largest whole number not above `self`.
+    fn floor(self) -> Self;
     fn min(self, other: Self) -> Self;
     fn max(self, other: Self) -> Self;
     fn sin(self) -> Self;
@@ -91,6 +101,83 @@ pub trait Real:
     }
 }
 
+/// A constant of the scene (a position, a rotation) kept in both
+/// precisions.
+///
+/// `Real::of` rounds an `f64` to the type's precision where it is used:
+/// for single-precision lanes a conversion and a broadcast each time a
+/// constant is read. An object's placement is read at every step that
+/// evaluates it, and those conversions were a sixth of the instructions of
+/// an f32 march (`perf annotate`, bench96). Rounded once when the scene is
+/// prepared, the constant is broadcast straight from memory; the value is
+/// the same, so the images are too.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Constant {
+    wide: f64,
+    narrow: f32,
+}
+
+impl Constant {
+    pub const fn new(v: f64) -> Self {
+        Constant { wide: v, narrow: v as f32 }
+    }
+
+    pub const fn wide(self) -> f64 {
+        self.wide
+    }
+}
+
+/// The primitive float types, as a [`Constant`] gives itself to them.
+pub trait Native: Copy {
+    fn from_constant(c: Constant) -> Self;
+}
+
+impl Native for f64 {
+    #[inline(always)]
+    fn from_constant(c: Constant) -> Self {
+        c.wide
+    }
+}
+
+impl Native for f32 {
+    #[inline(always)]
+    fn from_constant(c: Constant) -> Self {
+        c.narrow
+    }
+}
+
+/// Exponents below this are raised by squaring in [`power`].
+const SQUARING_LIMIT: f64 = 256.0;
+
+/// `x^e`, by repeated squaring where every lane's `e` is a whole number in
+/// [0, 256), else by [`Real::powf`].
+///
+/// Phong exponents are whole numbers in practice (every shininess of the
+/// course scenes is), and the lanes of a packet then need no call to the
+/// scalar `pow` per lane (those took 5% of a bench96 render, `perf
+/// record`). At most eight squarings and eight multiplies: the result is
+/// within a few units in the last place of `powf`'s.
+#[inline(always)]
+pub fn power<R: Real>(x: R, e: R) -> R {
+    let zero = R::of(0.0);
+    let whole = e.floor().ge(e) & e.ge(zero) & e.lt(R::of(SQUARING_LIMIT));
+    if !whole.all() {
+        return x.powf(e);
+    }
+    let mut result = R::of(1.0);
+    let mut base = x;
+    let mut n = e;
+    // Bit by bit from the lowest: n = 2·half + (1 if odd).
+    while n.gt(zero).any() {
+        let half = (n * R::of(0.5)).floor();
+        let odd = n.gt(half + half);
+        result = R::select(odd, result * base, result);
+        base = base * base;
+        n = half;
+    }
+    result
+}
+
 /// A [`Real`] that is one number: it can branch and convert to `f64`.
 ///
 /// The scalar march loops (the `baseline` engine) are written against this.
@@ -111,12 +198,20 @@ macro_rules! impl_real_for_float {
                 v as $t
             }
             #[inline(always)]
+            fn constant(c: Constant) -> Self {
+                <$t as Native>::from_constant(c)
+            }
+            #[inline(always)]
             fn sqrt(self) -> Self {
                 <$t>::sqrt(self)
             }
             #[inline(always)]
             fn abs(self) -> Self {
                 <$t>::abs(self)
+            }
+            #[inline(always)]
+            fn floor(self) -> Self {
+                <$t>::floor(self)
             }
             // `a < b ? a : b` rather than `f64::min`: it is what the SIMD
             // min instructions compute, so every back end agrees, and it
@@ -202,6 +297,22 @@ mod tests {
 
     fn generic_abs_diff<R: Real>(a: R, b: R) -> R {
         R::select(a.gt(b), a - b, b - a)
+    }
+
+    #[test]
+    fn power_by_squaring_agrees_with_powf() {
+        for e in [0.0, 1.0, 2.0, 5.0, 15.0, 33.0, 60.0, 88.0, 255.0] {
+            for x in [0.0, 1e-3, 0.25, 0.5, 0.9, 0.999, 1.0] {
+                let (got, want) = (power(x, e), f64::powf(x, e));
+                assert!((got - want).abs() <= 1e-14 * want, "{x}^{e}: {got} against {want}");
+                let (got, want) = (power(x as f32, e as f32), f32::powf(x as f32, e as f32));
+                assert!((got - want).abs() <= 1e-5 * want, "{x}^{e} in f32: {got} against {want}");
+            }
+        }
+        // Not whole, negative or too large: powf itself.
+        for e in [0.5, 2.5, -1.0, 256.0, 1000.0] {
+            assert_eq!(power(0.7_f64, e), 0.7_f64.powf(e), "0.7^{e}");
+        }
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! The shading model, written once for every number type. Each formula here
 //! is stated in `docs/shading.md`; change both together.
 
-use crate::real::Real;
+use crate::real::{Real, power};
 use crate::settings::Falloff;
 use crate::vector::Vec3;
 
@@ -37,7 +37,7 @@ pub fn phong<R: Real>(
         Some(specular) => {
             // Mirror direction of the light about n: 2(n·l)n − l.
             let r = n * (R::of(2.0) * n_dot_l) - l;
-            specular * r.dot(v).max(zero).powf(shininess)
+            specular * power(r.dot(v).max(zero), shininess)
         }
         None => zero,
     };

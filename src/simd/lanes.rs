@@ -10,7 +10,7 @@
 //! fused multiply-add), so a lane computes bit for bit what `f32`/`f64`
 //! compute: packet engines can agree exactly with the scalar ones.
 
-use crate::real::{Mask, Real};
+use crate::real::{Constant, Mask, Native, Real};
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
 
 /// N lanes of `T` (`f32` or `f64`).
@@ -147,6 +147,10 @@ macro_rules! lanes_impl {
                 Lanes([v as $t; N])
             }
             #[inline(always)]
+            fn constant(c: Constant) -> Self {
+                Lanes([<$t as Native>::from_constant(c); N])
+            }
+            #[inline(always)]
             fn sqrt(self) -> Self {
                 flop(N, crate::flops::TRANSCENDENTAL);
                 self.map(<$t>::sqrt)
@@ -155,6 +159,11 @@ macro_rules! lanes_impl {
             fn abs(self) -> Self {
                 flop(N, 1);
                 self.map(<$t>::abs)
+            }
+            #[inline(always)]
+            fn floor(self) -> Self {
+                flop(N, 1);
+                self.map(<$t>::floor)
             }
             #[inline(always)]
             fn min(self, o: Self) -> Self {
