@@ -21,7 +21,7 @@ use crate::camera::Camera;
 use crate::film::{Image, Pixel};
 use crate::instance::Instance;
 use crate::integrator::OFFSET_EPSILONS;
-use crate::real::Mask;
+use crate::real::{Constant, Mask};
 use crate::scene::{Material, Scene};
 use crate::sdf::{Mandelbulb, Shape};
 use crate::settings::{Settings, Shadows};
@@ -149,9 +149,10 @@ impl Bound {
                 (enter, leave, reached)
             }
         };
+        // Lane values: exact in the packet's precision.
         Some(Span {
-            enter: L::select(reached, enter, inf).min_lane(),
-            leave: L::select(reached, leave, -inf).max_lane(),
+            enter: Constant::new(L::select(reached, enter, inf).min_lane()),
+            leave: Constant::new(L::select(reached, leave, -inf).max_lane()),
         })
     }
 }
@@ -258,15 +259,16 @@ impl<L: Packet> Slabs<L> {
 }
 
 /// The stretch of t over which some ray of a packet is within an object's
-/// bound.
+/// bound (kept in both precisions: the march compares them with its
+/// lanes at every step).
 #[derive(Clone, Copy, Debug)]
 struct Span {
-    enter: f64,
-    leave: f64,
+    enter: Constant,
+    leave: Constant,
 }
 
 impl Span {
-    const ALWAYS: Span = Span { enter: 0.0, leave: f64::INFINITY };
+    const ALWAYS: Span = Span { enter: Constant::new(0.0), leave: Constant::new(f64::INFINITY) };
 }
 
 /// A packet of rays to cull against: origins, unit directions, how far each
@@ -616,7 +618,7 @@ impl<'a> PacketTracer<'a> {
                 );
                 // Nearest entry first: a step evaluates the list up to the
                 // first object it cannot reach.
-                c.list.sort_unstable_by(|a, b| a.span.enter.total_cmp(&b.span.enter));
+                c.list.sort_unstable_by(|a, b| a.span.enter.wide().total_cmp(&b.span.enter.wide()));
             }
         }
         c.planes_beyond = planes_beyond;
@@ -642,7 +644,7 @@ impl<'a> PacketTracer<'a> {
         }
         let bounded = self.bounded;
         let mut near = Nearest::<L>::new();
-        let (inf, ninf) = (L::of(f64::INFINITY), L::of(f64::NEG_INFINITY));
+        let ninf = L::of(f64::NEG_INFINITY);
         let relaxation = self.stepping.relaxation.max(self.shadow_stepping.relaxation);
         // Bounds every ray has left cannot be hit again, except after an
         // over-relaxed step: it may have jumped across a bound, and the check
@@ -650,19 +652,18 @@ impl<'a> PacketTracer<'a> {
         // the distance to what it jumped over. Skipping it there let relaxed
         // steps pass through objects (found by the sweep: bench96's FLIP
         // 0.022 against 0.0007, tests/stepping.rs).
-        let behind =
-            if bounded && relaxation <= 1.0 { L::select(active, t, inf).min_lane() } else { f64::NEG_INFINITY };
+        let skip_behind = bounded && relaxation <= 1.0;
         // Per lane, how far this step can reach (−inf on inactive lanes). A
-        // candidate entered beyond every lane's reach ends the list: a lane
-        // compare, not a horizontal maximum per evaluated candidate (those
+        // candidate entered beyond every lane's reach ends the list. Both
+        // tests are lane compares, not horizontal minima or maxima (those
         // took 8% of a bench96 render, `perf record`).
         let mut reach = L::of(f64::INFINITY);
         let omega = L::of(relaxation);
         for (slot, cand) in c.list.iter().enumerate() {
-            if bounded && !reach.ge(L::of(cand.span.enter)).any() {
+            if bounded && !reach.ge(L::constant(cand.span.enter)).any() {
                 break;
             }
-            if cand.span.leave < behind {
+            if skip_behind && !(active & t.le(L::constant(cand.span.leave))).any() {
                 continue;
             }
             near.offer(cand.object, slot, self.objects[cand.object as usize].distance(p));
@@ -809,7 +810,7 @@ impl<'a> PacketTracer<'a> {
             if record.line.least(first, last) > worst + self.slack {
                 continue;
             }
-            if worst <= beyond && (cand.span.enter > last || cand.span.leave < first) {
+            if worst <= beyond && (cand.span.enter.wide() > last || cand.span.leave.wide() < first) {
                 continue;
             }
             if !(active & record.at(t).le(near.best + slack)).any() {
