@@ -56,6 +56,7 @@ impl Image {
 
     /// The image after the tone map, as 8-bit sRGB, row-major RGB.
     pub fn to_srgb8(&self, exposure: f64) -> Vec<u8> {
-        self.pixels.iter().flat_map(|p| p.rgb.map(|c| crate::shading::tone_map(c, exposure))).collect()
+        let map = crate::shading::ToneMap::new(exposure);
+        self.pixels.iter().flat_map(|p| p.rgb.map(|c| map.level(c))).collect()
     }
 }

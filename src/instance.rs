@@ -54,7 +54,8 @@ impl<S: Sdf> Instance<S> {
         match &self.rows {
             // As `Vec3::transform`, term by term.
             Some(rows) => {
-                let row = |r: &[Constant; 3]| q.x * R::constant(r[0]) + q.y * R::constant(r[1]) + q.z * R::constant(r[2]);
+                let row =
+                    |r: &[Constant; 3]| q.x * R::constant(r[0]) + q.y * R::constant(r[1]) + q.z * R::constant(r[2]);
                 self.shape.distance(Vec3::new(row(&rows[0]), row(&rows[1]), row(&rows[2])))
             }
             None => self.shape.distance(q),

@@ -55,9 +55,67 @@ pub fn tone_map(linear: f32, exposure: f64) -> u8 {
     (encoded * 255.0).round() as u8
 }
 
+/// [`tone_map`] for one exposure, by table: the least f32 radiance of each
+/// of the 255 levels above 0, found once by bisection over the floats with
+/// `tone_map` itself, so that a pixel takes a binary search instead of a
+/// `pow` and gets the same level (the map only rises with the radiance).
+/// Writing a 2000x1000 PNG spent as long in `pow` as the render took.
+pub struct ToneMap {
+    /// `least[k - 1]`: the least radiance that maps to level k or above.
+    least: [f32; 255],
+    exposure: f64,
+}
+
+impl ToneMap {
+    pub fn new(exposure: f64) -> Self {
+        // Non-negative finite floats are ordered as their bits; every
+        // negative one maps to 0. Infinities and NaN go to the formula.
+        let level = |bits: u32| tone_map(f32::from_bits(bits), exposure);
+        let least = std::array::from_fn(|i| {
+            let k = i as u8 + 1;
+            let (mut lo, mut hi) = (0_u32, f32::MAX.to_bits());
+            if level(hi) < k {
+                return f32::INFINITY;
+            }
+            // level(lo) < k <= level(hi) (level(0) is 0).
+            while hi - lo > 1 {
+                let mid = lo + (hi - lo) / 2;
+                if level(mid) >= k { hi = mid } else { lo = mid }
+            }
+            f32::from_bits(hi)
+        });
+        ToneMap { least, exposure }
+    }
+
+    /// The 8-bit level of a pixel's mean radiance, as [`tone_map`] gives it.
+    #[inline]
+    pub fn level(&self, linear: f32) -> u8 {
+        if !linear.is_finite() {
+            return tone_map(linear, self.exposure);
+        }
+        self.least.partition_point(|&t| t <= linear) as u8
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_table_gives_the_levels_of_the_formula() {
+        for exposure in [1.0, 2.0, 0.37, 10.0, 0.0, 1e-300] {
+            let table = ToneMap::new(exposure);
+            // Every float in [0, 4] at a stride, and each level's edges.
+            let mut probes: Vec<f32> = (0..=4.0_f32.to_bits()).step_by(997).map(f32::from_bits).collect();
+            for &t in table.least.iter().filter(|t| t.is_finite()) {
+                probes.extend([f32::from_bits(t.to_bits() - 1), t, f32::from_bits(t.to_bits() + 1)]);
+            }
+            probes.extend([-1.0, -0.0, f32::NAN, f32::INFINITY, f32::MAX, 1e-30]);
+            for x in probes {
+                assert_eq!(table.level(x), tone_map(x, exposure), "radiance {x:e} at exposure {exposure}");
+            }
+        }
+    }
 
     #[test]
     fn phong_terms() {
