@@ -2,7 +2,7 @@
 
 use crate::instance::Instance;
 use crate::scene::Scene;
-use crate::sdf::KINDS;
+use crate::sdf::{KINDS, Shape};
 use crate::settings::Shadows;
 use glam::DVec3;
 use std::fmt::Write;
@@ -97,12 +97,18 @@ fn specialization(scene: &Scene, counts: &[usize], out: &mut String) {
         "  shape kinds evaluated: {} (each object dispatches to its own kind; the others never run)",
         if present.is_empty() { "none".to_string() } else { present.join(", ") }
     );
-    let identity = scene
-        .objects
-        .iter()
-        .filter(|o| Instance::skipping_identity(o.shape.clone(), o, s.rotation_convention).to_local.is_none())
-        .count();
+    let specialized: Vec<_> =
+        scene.objects.iter().map(|o| Instance::skipping_identity(o.shape.clone(), o, s.rotation_convention)).collect();
+    let identity = specialized.iter().filter(|i| i.to_local.is_none()).count();
     let _ = writeln!(out, "  rotation skipped (identity): {identity} of {} objects", scene.objects.len());
+    let planes = specialized.iter().filter(|i| matches!(i.shape, Shape::Plane(_))).count();
+    if planes > 0 {
+        let axis = specialized.iter().filter(|i| i.is_axis_plane()).count();
+        let _ = writeln!(
+            out,
+            "  planes in the cheap form (unrotated, a coordinate axis for normal: one coordinate less the displacement): {axis} of {planes}"
+        );
+    }
     let reflective = scene.objects.iter().filter(|o| o.material.reflection > 0.0).count();
     let _ = writeln!(
         out,

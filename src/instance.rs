@@ -3,7 +3,7 @@
 use crate::real::{Constant, Real};
 use crate::rotation::RotationConvention;
 use crate::scene::Object;
-use crate::sdf::Sdf;
+use crate::sdf::{AxisPlane, Sdf};
 use crate::vector::Vec3;
 use glam::{DMat3, DVec3};
 
@@ -20,6 +20,9 @@ pub struct Instance<S> {
     /// (see [`Constant`]).
     offset: [Constant; 3],
     rows: Option<[[Constant; 3]; 3]>,
+    /// Specialized, for an unrotated plane with an axis for its normal: the
+    /// axis, its sign and the displacement ([`AxisPlane`]).
+    axis: Option<(usize, bool, Constant)>,
 }
 
 impl<S: Sdf> Instance<S> {
@@ -32,7 +35,19 @@ impl<S: Sdf> Instance<S> {
     /// Skips the rotation of objects whose rotation is exactly the identity.
     pub fn skipping_identity(shape: S, object: &Object, convention: RotationConvention) -> Self {
         let m = convention.world_to_local(object.rotation);
-        Instance::placed(shape, object.position, (m != DMat3::IDENTITY).then_some(m))
+        let mut inst = Instance::placed(shape, object.position, (m != DMat3::IDENTITY).then_some(m));
+        if inst.rows.is_none() {
+            inst.axis = inst
+                .shape
+                .axis_plane()
+                .map(|AxisPlane { axis, negative, displacement }| (axis, negative, Constant::new(displacement)));
+        }
+        inst
+    }
+
+    /// Whether the distance takes the cheap form of an axis-aligned plane.
+    pub fn is_axis_plane(&self) -> bool {
+        self.axis.is_some()
     }
 
     fn placed(shape: S, position: DVec3, to_local: Option<DMat3>) -> Self {
@@ -44,6 +59,7 @@ impl<S: Sdf> Instance<S> {
             offset: c(position),
             // Row i of the matrix is (x_axis[i], y_axis[i], z_axis[i]).
             rows: to_local.map(|m| [0, 1, 2].map(|i| c(m.row(i)))),
+            axis: None,
         }
     }
 
@@ -58,7 +74,13 @@ impl<S: Sdf> Instance<S> {
                     |r: &[Constant; 3]| q.x * R::constant(r[0]) + q.y * R::constant(r[1]) + q.z * R::constant(r[2]);
                 self.shape.distance(Vec3::new(row(&rows[0]), row(&rows[1]), row(&rows[2])))
             }
-            None => self.shape.distance(q),
+            None => match self.axis {
+                Some((axis, negative, displacement)) => {
+                    let along = [q.x, q.y, q.z][axis];
+                    (if negative { -along } else { along }) - R::constant(displacement)
+                }
+                None => self.shape.distance(q),
+            },
         }
     }
 
@@ -102,6 +124,41 @@ mod tests {
         assert!((d(10.0, 3.0, 0.0) - 1.0).abs() < 1e-12);
         assert!((d(12.0, 0.0, 0.0) - 1.5).abs() < 1e-12);
         assert!((d(10.0, 0.0, 0.0) + 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_cheap_axis_plane_is_the_full_formula() {
+        use crate::sdf::Plane;
+        for (normal, rotation, cheap) in [
+            (DVec3::Y, DVec3::ZERO, true),
+            (-DVec3::X, DVec3::ZERO, true),
+            (DVec3::Z, DVec3::ZERO, true),
+            (DVec3::Y, DVec3::new(0.0, 0.0, 30.0), false),
+            (DVec3::new(0.0, 1.0, -0.1).normalize(), DVec3::ZERO, false),
+        ] {
+            let plane = Plane { normal, displacement: -3.25 };
+            let object = Object {
+                shape: Shape::Plane(plane.clone()),
+                position: DVec3::new(1.5, -30.0, 7.0),
+                rotation,
+                material: Material { color: DVec3::ONE, reflection: 0.0, shininess: 1.0 },
+            };
+            let full = Instance::new(plane.clone(), &object, RotationConvention::Course);
+            let special = Instance::skipping_identity(plane, &object, RotationConvention::Course);
+            assert_eq!(special.is_axis_plane(), cheap, "normal {normal} rotation {rotation}");
+            let mut rng = crate::rng::Rng::new(7);
+            for _ in 0..1000 {
+                let p = DVec3::new(rng.next_f64(), rng.next_f64(), rng.next_f64()) * 200.0 - 100.0;
+                let (a, b) = (full.distance(Vec3::<f64>::of(p)), special.distance(Vec3::<f64>::of(p)));
+                if cheap {
+                    assert_eq!(a, b, "f64 at {p}");
+                    let (a, b) = (full.distance(Vec3::<f32>::of(p)), special.distance(Vec3::<f32>::of(p)));
+                    assert_eq!(a, b, "f32 at {p}");
+                } else {
+                    assert!((a - b).abs() < 1e-12, "f64 at {p}: {a} against {b}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -104,6 +104,7 @@ fn info_describes_the_scene() {
         "bounds",
         "shape kinds evaluated: sphere, plane (",
         "rotation skipped (identity): 2 of 2 objects",
+        "planes in the cheap form (unrotated, a coordinate axis for normal: one coordinate less the displacement): 1 of 1",
         "reflection rays: none",
         "shadow rays: only toward lights in front",
         "culling (default bounded): 1 bounding balls in a hierarchy, 1 half-spaces",

@@ -40,6 +40,23 @@ pub trait Sdf {
     fn constant_gradient(&self) -> Option<glam::DVec3> {
         None
     }
+
+    /// For a plane whose normal is a coordinate axis (±1 in one component,
+    /// 0 in the others), that axis: its distance is then one coordinate
+    /// less the displacement (see [`AxisPlane`]).
+    fn axis_plane(&self) -> Option<AxisPlane> {
+        None
+    }
+}
+
+/// A plane with a coordinate axis for its normal: distance
+/// `sign · p[axis] − displacement`, the same value as the dot product
+/// (whose other terms are products with zero) without its five operations.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AxisPlane {
+    pub axis: usize,
+    pub negative: bool,
+    pub displacement: f64,
 }
 
 /// The kinds of shape a scene can hold, with their parameters.
@@ -112,6 +129,13 @@ impl Sdf for Shape {
     fn constant_gradient(&self) -> Option<glam::DVec3> {
         match self {
             Shape::Plane(s) => s.constant_gradient(),
+            _ => None,
+        }
+    }
+
+    fn axis_plane(&self) -> Option<AxisPlane> {
+        match self {
+            Shape::Plane(s) => s.axis_plane(),
             _ => None,
         }
     }

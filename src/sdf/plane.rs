@@ -1,4 +1,4 @@
-use super::Sdf;
+use super::{AxisPlane, Sdf};
 use crate::real::Real;
 use crate::vector::Vec3;
 
@@ -19,6 +19,13 @@ impl Sdf for Plane {
     fn constant_gradient(&self) -> Option<glam::DVec3> {
         Some(self.normal)
     }
+
+    fn axis_plane(&self) -> Option<AxisPlane> {
+        let n = self.normal.to_array();
+        let axis = n.iter().position(|c| c.abs() == 1.0)?;
+        let others_zero = n.iter().enumerate().all(|(i, &c)| i == axis || c == 0.0);
+        others_zero.then_some(AxisPlane { axis, negative: n[axis] < 0.0, displacement: self.displacement })
+    }
 }
 
 #[cfg(test)]
@@ -32,6 +39,16 @@ mod tests {
         close(d(&s, 5.0, -3.0, 7.0), 0.0);
         close(d(&s, 0.0, 0.0, 0.0), 3.0);
         close(d(&s, 1.0, -4.0, 0.0), -1.0);
+    }
+
+    #[test]
+    fn axis_planes_are_found_and_others_not() {
+        let plane = |x: f64, y: f64, z: f64| Plane { normal: glam::DVec3::new(x, y, z), displacement: 2.0 };
+        let found = plane(0.0, -1.0, 0.0).axis_plane().expect("an axis");
+        assert_eq!((found.axis, found.negative, found.displacement), (1, true, 2.0));
+        assert_eq!(plane(0.0, 0.0, 1.0).axis_plane().map(|a| (a.axis, a.negative)), Some((2, false)));
+        let tilted = glam::DVec3::new(0.0, 1.0, -0.1).normalize();
+        assert_eq!(plane(tilted.x, tilted.y, tilted.z).axis_plane(), None);
     }
 
     #[test]
