@@ -123,6 +123,50 @@ fn bounded_culling_keeps_the_image() {
     assert!(failures.is_empty(), "bounded culling changes images: {failures:#?}");
 }
 
+/// Bounded steps leave out the convex object a shadow or reflection ray
+/// starts on; a torus and a box frame are not convex, and their rays meet
+/// them again: a mirror torus lying under the camera shows its inner wall in
+/// its inner wall, and a mirror box frame its bars in its bars. Marking
+/// them convex fails this test (measured when it was written: 0.983 within
+/// 1/255).
+#[test]
+fn rays_leaving_a_concave_object_can_meet_it_again() {
+    let scene = Scene::from_json(
+        r#"{
+          "camera": {"fov": 40, "position": {"x": 0, "y": 3, "z": -4}, "rotation": {"x": -35, "y": 0, "z": 0}},
+          "pointlight": {"position": {"x": 2, "y": 8, "z": -3}, "emission": {"x": 40, "y": 40, "z": 40}},
+          "objects": [
+            {"kind": "torus", "position": {"x": -1.2, "y": 0, "z": 1}, "rotation": {"x": 0, "y": 0, "z": 0},
+             "reflection": 0.8, "shininess": 30, "color": {"x": 0.9, "y": 0.4, "z": 0.2},
+             "params": {"r1": 1.2, "r2": 0.45}},
+            {"kind": "boxframe", "position": {"x": 1.5, "y": 0.5, "z": 1}, "rotation": {"x": 20, "y": 30, "z": 0},
+             "reflection": 0.8, "shininess": 30, "color": {"x": 0.2, "y": 0.5, "z": 0.9},
+             "params": {"extents": {"x": 1, "y": 1, "z": 1}, "thickness": 0.15}},
+            {"kind": "plane", "position": {"x": 0, "y": 0, "z": 0}, "rotation": {"x": 0, "y": 0, "z": 0},
+             "reflection": 0, "shininess": 10, "color": {"x": 0.7, "y": 0.7, "z": 0.7},
+             "params": {"normal": {"x": 0, "y": 1, "z": 0}, "displacement": -0.6}}
+          ]
+        }"#,
+        "mirrors.json",
+    )
+    .unwrap();
+    let settings = Settings { width: 160, height: 90, spp: 1, ..scene.settings.clone() };
+    let render_culled = |culling| {
+        let options = RenderOptions {
+            engine: "simd".into(),
+            precision: Precision::F64,
+            threads: None,
+            culling,
+            specialize: true,
+        };
+        render(&scene, &settings, &options, &|_| {}).unwrap().image
+    };
+    let (full, bounded) = (render_culled(Culling::Off), render_culled(Culling::Bounded));
+    let (w1, _, edges) = compare(&full, &bounded);
+    println!("mirror torus and box frame: bounded vs full within 1/255 {w1:.5}, other object {edges:.5}");
+    assert!(w1 >= F64_WITHIN_1 && edges == 0.0, "bounded steps change the self-reflections: {w1:.5}, {edges:.5}");
+}
+
 /// Specialization leaves out only work that contributes nothing (identity
 /// rotations, shadow rays toward lights behind a surface, reflection rays
 /// of surfaces that do not reflect, a zero specular term): images (colour,

@@ -453,6 +453,9 @@ pub(crate) struct PacketTracer<'a> {
     bounds: Vec<Bound>,
     /// Per object, whether its SDF is 1-Lipschitz (see [`Candidate`]).
     lipschitz: Vec<bool>,
+    /// Per object, whether it is convex: a ray leaving its surface outward
+    /// never meets it again (see [`PacketTracer::nearest`]).
+    convex: Vec<bool>,
     /// Per object, its SDF at its position (+∞ where that bounds nothing:
     /// the Mandelbulb, planes): see [`PacketTracer::upper_distance`].
     centre_distance: Vec<f64>,
@@ -515,6 +518,15 @@ impl<'a> PacketTracer<'a> {
             settings,
             bounds,
             lipschitz: objects.iter().map(|o| !matches!(o.shape, Shape::Mandelbulb(_))).collect(),
+            convex: objects
+                .iter()
+                .map(|o| {
+                    matches!(
+                        o.shape,
+                        Shape::Sphere(_) | Shape::Plane(_) | Shape::Box(_) | Shape::Cone(_) | Shape::Octahedron(_)
+                    )
+                })
+                .collect(),
             centre_distance: objects
                 .iter()
                 .map(|o| match o.shape {
@@ -638,7 +650,15 @@ impl<'a> PacketTracer<'a> {
     /// than 1/255, in its penumbrae). With over-relaxed stepping a step can
     /// be ω times the distance, and so is the reach.
     #[inline(always)]
-    fn nearest<L: Packet>(&self, p: Vec3<L>, dir: Vec3<L>, t: L, active: L::Mask, c: &mut Candidates) -> (L, L, u32) {
+    fn nearest<L: Packet>(
+        &self,
+        p: Vec3<L>,
+        dir: Vec3<L>,
+        t: L,
+        active: L::Mask,
+        leaving: L,
+        c: &mut Candidates,
+    ) -> (L, L, u32) {
         if self.culling == Culling::Exact {
             return self.nearest_exact(p, dir, t, active, c);
         }
@@ -666,7 +686,17 @@ impl<'a> PacketTracer<'a> {
             if skip_behind && !(active & t.le(L::constant(cand.span.leave))).any() {
                 continue;
             }
-            near.offer(cand.object, slot, self.objects[cand.object as usize].distance(p));
+            let mut d = self.objects[cand.object as usize].distance(p);
+            if bounded {
+                // Each lane leaves the convex object it starts on (if any):
+                // its distance there is tiny at first and would only make
+                // the first steps tiny (a shadow or reflection ray took most
+                // of its steps climbing away from it), and the ray cannot
+                // meet it again.
+                let object = L::of(cand.object as f64);
+                d = L::select(leaving.ge(object) & leaving.le(object), L::of(f64::INFINITY), d);
+            }
+            near.offer(cand.object, slot, d);
             if bounded {
                 reach = L::select(active, t + near.best * omega, ninf);
             }
@@ -897,15 +927,29 @@ impl<'a> PacketTracer<'a> {
     /// steps. (Each of these big pieces is compiled once per lane type, see
     /// [`isa::vectorized`].)
     #[inline(never)]
-    fn march<L: Packet>(&self, o: Vec3<L>, d: Vec3<L>, active: L::Mask, px: &mut PacketCounts<L>) -> March<L> {
+    fn march<L: Packet>(
+        &self,
+        o: Vec3<L>,
+        d: Vec3<L>,
+        active: L::Mask,
+        leaving: L,
+        px: &mut PacketCounts<L>,
+    ) -> March<L> {
         isa::vectorized::<L, _>(
             #[inline(always)]
-            || self.march_in(o, d, active, px),
+            || self.march_in(o, d, active, leaving, px),
         )
     }
 
     #[inline(always)]
-    fn march_in<L: Packet>(&self, o: Vec3<L>, d: Vec3<L>, mut active: L::Mask, px: &mut PacketCounts<L>) -> March<L> {
+    fn march_in<L: Packet>(
+        &self,
+        o: Vec3<L>,
+        d: Vec3<L>,
+        mut active: L::Mask,
+        leaving: L,
+        px: &mut PacketCounts<L>,
+    ) -> March<L> {
         let st = Stepper::<L>::new(&self.stepping, self.settings.epsilon);
         let max_t = L::of(self.settings.max_distance);
         let (zero, one) = (L::of(0.0), L::of(1.0));
@@ -920,7 +964,7 @@ impl<'a> PacketTracer<'a> {
             if !active.any() {
                 break;
             }
-            let (dist, nearest, n) = self.nearest(walk.point(&st, o, d), d, t, active, c);
+            let (dist, nearest, n) = self.nearest(walk.point(&st, o, d), d, t, active, leaving, c);
             px.steps += L::select(active, one, zero);
             px.counters.lane_slots += L::LANES as u64;
             evals += L::select(active, L::of(n as f64), zero);
@@ -976,10 +1020,18 @@ impl<'a> PacketTracer<'a> {
 
     /// Light arriving along `l` over `dist` from `q`, per lane (1 = all).
     #[inline(never)]
-    fn visibility<L: Packet>(&self, q: Vec3<L>, l: Vec3<L>, dist: L, active: L::Mask, px: &mut PacketCounts<L>) -> L {
+    fn visibility<L: Packet>(
+        &self,
+        q: Vec3<L>,
+        l: Vec3<L>,
+        dist: L,
+        active: L::Mask,
+        leaving: L,
+        px: &mut PacketCounts<L>,
+    ) -> L {
         isa::vectorized::<L, _>(
             #[inline(always)]
-            || self.visibility_in(q, l, dist, active, px),
+            || self.visibility_in(q, l, dist, active, leaving, px),
         )
     }
 
@@ -990,6 +1042,7 @@ impl<'a> PacketTracer<'a> {
         l: Vec3<L>,
         dist: L,
         mut active: L::Mask,
+        leaving: L,
         px: &mut PacketCounts<L>,
     ) -> L {
         let (zero, one) = (L::of(0.0), L::of(1.0));
@@ -1020,7 +1073,7 @@ impl<'a> PacketTracer<'a> {
             if !active.any() {
                 break;
             }
-            let (d, _, n) = self.nearest(walk.point(&st, q, l), l, t, active, c);
+            let (d, _, n) = self.nearest(walk.point(&st, q, l), l, t, active, leaving, c);
             px.steps += L::select(active, one, zero);
             px.counters.lane_slots += L::LANES as u64;
             evals += L::select(active, L::of(n as f64), zero);
@@ -1040,6 +1093,29 @@ impl<'a> PacketTracer<'a> {
         px.counters.sdf_evals += evals.sum() as u64;
         px.counters.rays_at_step_limit += count::<L>(active);
         vis
+    }
+
+    /// Per lane, the object a shadow or reflection ray from a hit leaves, if
+    /// bounded steps may leave it out ([`PacketTracer::nearest`]); −1 for
+    /// none.
+    ///
+    /// A convex object lies on one side of the plane tangent to it at the
+    /// hit, and these rays start off the surface and move away from that
+    /// plane (a reflection has r·n = −d·n > 0; shadow rays go only to lights
+    /// with n·l > 0, specialized, and a light behind the surface adds
+    /// nothing anyway): they cannot meet it again. Only with bounded steps,
+    /// whose steps already differ from the unculled march's; the estimated
+    /// normal at an edge of a box is a blend of the faces' normals, still
+    /// a normal of a plane the box lies behind.
+    #[inline(always)]
+    fn leaving<L: Packet>(&self, id: L, hit: L::Mask) -> L {
+        if !self.bounded {
+            return L::of(-1.0);
+        }
+        L::from_fn(|i| {
+            let object = id.lane(i);
+            if L::mask_lane(hit, i) && self.convex[object as usize] { object } else { -1.0 }
+        })
     }
 
     /// Material values of each hit lane (zero elsewhere).
@@ -1077,7 +1153,7 @@ impl<'a> PacketTracer<'a> {
             }
             let to_light_q = Vec3::of(light_pos) - q;
             let dist_q = to_light_q.length();
-            let vis = self.visibility(q, to_light_q * (L::of(1.0) / dist_q), dist_q, lit, px);
+            let vis = self.visibility(q, to_light_q * (L::of(1.0) / dist_q), dist_q, lit, self.leaving(id, hit), px);
             let lit = lit & vis.gt(zero);
             let response = shading::phong(n, l, v, albedo, specular, shininess);
             let add = Vec3::of(emission).mul_elem(response) * (shading::falloff(s.falloff, r) * vis);
@@ -1104,8 +1180,10 @@ impl<'a> PacketTracer<'a> {
         let mut throughput = L::of(1.0);
         let mut total = Vec3::<L>::zero();
         let mut first: Option<(March<L>, Vec3<L>)> = None;
+        // Camera rays leave no object.
+        let mut leaving = L::of(-1.0);
         for depth in 0..=s.max_depth {
-            let m = self.march(o, d, active, px);
+            let m = self.march(o, d, active, leaving, px);
             px.counters.rays_at_step_limit += count::<L>(m.at_limit);
             let missed = active & !m.hit;
             total = Vec3::select(missed, total + background * throughput, total);
@@ -1126,6 +1204,7 @@ impl<'a> PacketTracer<'a> {
                 px.counters.reflection_rays += count::<L>(active);
                 o = p + n * Stepper::<L>::new(&self.stepping, s.epsilon).offset(p);
                 d = d.reflect(n);
+                leaving = self.leaving(m.id, hit);
             } else {
                 active = L::mask_from_fn(|_| false);
             }
@@ -1243,7 +1322,7 @@ impl isa::BandKernel for PacketTracer<'_> {
                 // Even spp: one more ray through the pixel centres, unshaded.
                 let d = self.camera.direction(xs + L::of(0.5), ys + L::of(0.5));
                 px.counters.primary_rays += count::<L>(live);
-                let m = self.march(Vec3::of(self.camera.origin), d, live, &mut px);
+                let m = self.march(Vec3::of(self.camera.origin), d, live, L::of(-1.0), &mut px);
                 px.counters.rays_at_step_limit += count::<L>(m.at_limit);
                 at_limit = at_limit | m.at_limit;
                 let p = Vec3::of(self.camera.origin) + d * m.t;
