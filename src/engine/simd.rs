@@ -453,6 +453,9 @@ pub(crate) struct PacketTracer<'a> {
     bounds: Vec<Bound>,
     /// Per object, whether its SDF is 1-Lipschitz (see [`Candidate`]).
     lipschitz: Vec<bool>,
+    /// Per object, its world-frame gradient where that is constant (planes:
+    /// [`Instance::constant_gradient`]), found once per render.
+    gradients: Vec<Option<DVec3>>,
     /// Per object, whether it is convex: a ray leaving its surface outward
     /// never meets it again (see [`PacketTracer::nearest`]).
     convex: Vec<bool>,
@@ -518,6 +521,7 @@ impl<'a> PacketTracer<'a> {
             settings,
             bounds,
             lipschitz: objects.iter().map(|o| !matches!(o.shape, Shape::Mandelbulb(_))).collect(),
+            gradients: objects.iter().map(Instance::constant_gradient).collect(),
             convex: objects
                 .iter()
                 .map(|o| {
@@ -1005,7 +1009,7 @@ impl<'a> PacketTracer<'a> {
             let obj = id.lane(lane);
             let mine = todo & id.ge(L::of(obj)) & id.le(L::of(obj));
             let o = &self.objects[obj as usize];
-            let grad = match o.constant_gradient() {
+            let grad = match self.gradients[obj as usize] {
                 Some(n) => Vec3::of(n),
                 None => stepper.gradient(p, |q| o.distance(q)),
             };
