@@ -1,5 +1,5 @@
 use super::Sdf;
-use crate::real::{Mask, Real};
+use crate::real::{Mask, Real, power};
 use crate::vector::Vec3;
 
 /// The Mandelbulb fractal at unit scale (it fits in a ball of radius
@@ -61,7 +61,7 @@ impl Sdf for Mandelbulb {
             // clamp also maps the 0/0 of z = 0 to a finite angle.
             let theta = (z.y / r).clamp(-one, one).acos() * n;
             let phi = z.z.atan2(z.x) * n;
-            let r_pow = r.powf(n - one);
+            let r_pow = power(r, n - one);
             let new_dr = n * r_pow * dr + one;
             let zr = r_pow * r;
             let sin_theta = theta.sin();
