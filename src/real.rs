@@ -106,9 +106,11 @@ pub trait Real:
 ///
 /// `Real::of` rounds an `f64` to the type's precision where it is used:
 /// for single-precision lanes a conversion and a broadcast each time a
-/// constant is read. An object's placement is read at every step that
-/// evaluates it, and those conversions were a sixth of the instructions of
-/// an f32 march (`perf annotate`, bench96). Rounded once when the scene is
+/// constant is read. Conversions and broadcasts took about a sixth of the
+/// samples of an f32 march (`perf annotate`, bench96), though most were not
+/// the scene's constants: keeping an object's placement this way made no
+/// measurable difference on its own (1.005×), the spans' lane compares that
+/// use it gained 1.034× (`tools/ab-render`). Rounded once when the scene is
 /// prepared, the constant is broadcast straight from memory; the value is
 /// the same, so the images are too.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -154,9 +156,10 @@ const SQUARING_LIMIT: f64 = 256.0;
 ///
 /// Phong exponents are whole numbers in practice (every shininess of the
 /// course scenes is), and the lanes of a packet then need no call to the
-/// scalar `pow` per lane (those took 5% of a bench96 render, `perf
-/// record`). At most eight squarings and eight multiplies: the result is
-/// within a few units in the last place of `powf`'s.
+/// scalar `pow` per lane: 1.045× on bench96 for Phong's power (within the
+/// noise), 1.26× on the showcase for the Mandelbulb's r^7
+/// (`tools/ab-render`). At most eight squarings and eight multiplies: the
+/// result is within a few units in the last place of `powf`'s.
 #[inline(always)]
 pub fn power<R: Real>(x: R, e: R) -> R {
     let zero = R::of(0.0);

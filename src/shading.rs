@@ -59,7 +59,8 @@ pub fn tone_map(linear: f32, exposure: f64) -> u8 {
 /// of the 255 levels above 0, found once by bisection over the floats with
 /// `tone_map` itself, so that a pixel takes a binary search instead of a
 /// `pow` and gets the same level (the map only rises with the radiance).
-/// Writing a 2000x1000 PNG spent as long in `pow` as the render took.
+/// The formula's `pow` was 4.6% of the samples of a 2000x1000 scene0 render
+/// with its PNG (`perf record`, 1 thread), about 7% of the render's time.
 pub struct ToneMap {
     /// `least[k - 1]`: the least radiance that maps to level k or above.
     least: [f32; 255],

@@ -1145,6 +1145,8 @@ impl<'a> PacketTracer<'a> {
         let mut color = albedo * L::of(s.ambient);
         // Specialized, a zero specular term (and its power) is left out.
         let specular = (s.specular != 0.0 || !self.specialize).then(|| L::of(s.specular));
+        // The same object for every light's shadow ray.
+        let leaving = self.leaving(id, hit);
         for &(light_pos, emission) in &self.lights {
             let to_light = Vec3::of(light_pos) - p;
             let r = to_light.length();
@@ -1157,7 +1159,7 @@ impl<'a> PacketTracer<'a> {
             }
             let to_light_q = Vec3::of(light_pos) - q;
             let dist_q = to_light_q.length();
-            let vis = self.visibility(q, to_light_q * (L::of(1.0) / dist_q), dist_q, lit, self.leaving(id, hit), px);
+            let vis = self.visibility(q, to_light_q * (L::of(1.0) / dist_q), dist_q, lit, leaving, px);
             let lit = lit & vis.gt(zero);
             let response = shading::phong(n, l, v, albedo, specular, shininess);
             let add = Vec3::of(emission).mul_elem(response) * (shading::falloff(s.falloff, r) * vis);
