@@ -21,6 +21,7 @@ pub mod info;
 pub mod instance;
 pub mod integrator;
 pub mod output;
+pub mod planes;
 pub mod probe;
 pub mod real;
 pub mod rng;

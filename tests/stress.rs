@@ -27,6 +27,7 @@
 //! | `regression_algorithmic_cache_trusts_the_mandelbulb_estimator` | found by `tests/properties.rs`: the `algorithmic` engine's image differs from the baseline's (f64) with a Mandelbulb and another object |
 //! | `regression_f32_normals_inside_a_plane` | found by `tests/properties.rs`: camera inside a plane's half-space, f32 normals where the SDF is far from 0 |
 //! | `regression_f32_edge_on_light_and_a_shadow_ray_at_the_step_limit` | the worst f32 case of the property tests: a light edge-on to a face |
+//! | `bowl_of_40_planes_and_8_walls_seen_in_a_mirror` | 48 planes, more than packets test one by one: candidates come through the plane tree (`src/planes.rs`); a bowl of 40 nearly level facets, 8 nearly parallel walls behind the camera seen only in a mirror sphere |
 //! | (generated, [`ten_thousand_generated_objects`]) | 10,000 objects from `sphere generate --objects 10000 --seed 1`, 32x18 |
 //!
 //! What every render must do (`check`): finish; no rgb or normal value NaN
@@ -245,6 +246,11 @@ stress! {
     // step limit and counts as unshadowed (a lit pixel, 0.80 against 0.04).
     // 0 / 0; 0 / 0 (1 f32 shadow ray at the limit); 0.75 (2 of 8 pixels)
     regression_f32_edge_on_light: "regression_f32_edge_on_light_and_a_shadow_ray_at_the_step_limit.json", 0.73;
+    // 0 / 0; 0 / 0; 1.0. Exact and bounded culling match the baseline on
+    // every value (1.0); with the plane tree's box bound made +inf (every
+    // group skipped) they fell to 0.47 and 0.42, and culling off changed
+    // 2,042 of the 2,304 pixels
+    bowl_of_planes: "bowl_of_40_planes_and_8_walls_seen_in_a_mirror.json", 0.98;
 }
 
 /// Every file in `tests/stress/` has its test above, and every test its file.

@@ -21,6 +21,7 @@ use crate::camera::Camera;
 use crate::film::{Image, Pixel};
 use crate::instance::Instance;
 use crate::integrator::OFFSET_EPSILONS;
+use crate::planes::{HalfSpace, PlaneTree};
 use crate::real::{Constant, Mask};
 use crate::scene::{Material, Scene};
 use crate::sdf::{Mandelbulb, Shape};
@@ -389,6 +390,10 @@ impl Record {
 /// The widest packet (16 f32 lanes of AVX-512).
 const MAX_LANES: usize = 16;
 
+/// Most planes that packets test one by one for candidates; more go into
+/// a [`PlaneTree`].
+const PLANE_TREE_MIN: usize = 32;
+
 impl Candidates {
     /// Starts the exact-culling records of a march over `objects` objects,
     /// once `list` holds its candidates.
@@ -466,6 +471,10 @@ pub(crate) struct PacketTracer<'a> {
     /// (planes: half-spaces) are tested one by one.
     bvh: Bvh,
     unbounded: Vec<u32>,
+    /// With more than [`PLANE_TREE_MIN`] planes, the planes in groups of
+    /// similar normals (see [`crate::planes`]), through which a packet
+    /// finds its candidate planes.
+    planes: Option<PlaneTree>,
     materials: Vec<Material>,
     lights: Vec<(DVec3, DVec3)>,
     camera: Camera,
@@ -506,6 +515,17 @@ impl<'a> PacketTracer<'a> {
             }
         }
         let slack = cull_margin(scene, settings, camera.origin);
+        let bounded = culling == Culling::Bounded && !matches!(settings.shadows, Shadows::Soft { .. });
+        let planes = (culling != Culling::Off && unbounded.len() > PLANE_TREE_MIN).then(|| {
+            let planes: Vec<HalfSpace> = unbounded
+                .iter()
+                .map(|&item| match bounds[item as usize] {
+                    Bound::HalfSpace { normal, offset } => HalfSpace { item, normal, offset },
+                    Bound::Ball { .. } => unreachable!("only planes are unbounded"),
+                })
+                .collect();
+            PlaneTree::build(&planes, camera.origin, 0.25 * settings.max_distance)
+        });
         PacketTracer {
             culling,
             specialize,
@@ -515,7 +535,7 @@ impl<'a> PacketTracer<'a> {
                 Culling::Bounded => Some(slack),
             },
             slack,
-            bounded: culling == Culling::Bounded && !matches!(settings.shadows, Shadows::Soft { .. }),
+            bounded,
             stepping: settings.stepping.for_scene(scene),
             shadow_stepping: settings.stepping.for_scene(scene).for_shadows(settings.shadows),
             settings,
@@ -539,6 +559,7 @@ impl<'a> PacketTracer<'a> {
                 })
                 .collect(),
             bvh: Bvh::build(&balls),
+            planes,
             unbounded,
             objects,
             materials: scene.objects.iter().map(|o| o.material.clone()).collect(),
@@ -605,24 +626,49 @@ impl<'a> PacketTracer<'a> {
                     },
                 );
                 // Planes are unbounded: each is tested, first in scalar
-                // arithmetic against a box around the packet's segments.
+                // arithmetic against a box around the packet's segments
+                // (many planes, through their tree).
                 let segments = segment_box(rays);
                 let centre = (segments.lo + segments.hi) * 0.5;
                 let half = (segments.hi - segments.lo) * 0.5;
-                for &object in &self.unbounded {
-                    if let Bound::HalfSpace { normal, offset } = self.bounds[object as usize] {
-                        // The lowest point of the box above the plane's slab:
-                        // no ray comes near the plane.
-                        let lowest = normal.dot(centre) - normal.abs().dot(half) - offset;
-                        if lowest > margin {
-                            planes_beyond = planes_beyond.min(lowest);
-                            continue;
+                let mut plane = inlined(
+                    #[inline(always)]
+                    |beyond: &mut f64, object: u32| {
+                        if let Bound::HalfSpace { normal, offset } = self.bounds[object as usize] {
+                            // The lowest point of the box above the plane's
+                            // slab: no ray comes near the plane.
+                            let lowest = normal.dot(centre) - normal.abs().dot(half) - offset;
+                            if lowest > margin {
+                                *beyond = beyond.min(lowest);
+                                return;
+                            }
+                        }
+                        if !consider(object) {
+                            // No ray passes within the margin of it.
+                            *beyond = beyond.min(margin);
+                        }
+                    },
+                );
+                match &self.planes {
+                    None => {
+                        for &object in &self.unbounded {
+                            plane(&mut planes_beyond, object);
                         }
                     }
-                    if !consider(object) {
-                        // No ray passes within the margin of it.
-                        planes_beyond = planes_beyond.min(margin);
-                    }
+                    // Many planes: groups whose bound is above the margin
+                    // over all the box are skipped whole (the candidates
+                    // are those of the test one by one).
+                    Some(tree) => tree.visit(
+                        &mut planes_beyond,
+                        |beyond, group| {
+                            let lowest = group.lowest_in(centre, half);
+                            if lowest > margin {
+                                *beyond = beyond.min(lowest);
+                            }
+                            lowest <= margin
+                        },
+                        plane,
+                    ),
                 }
                 let slabs = Slabs::new(rays);
                 self.bvh.visit(
