@@ -105,7 +105,7 @@ impl Bound {
     /// outside that stretch is outside the bound, and its next step cannot
     /// cross into it if it ends before `enter`.
     #[inline(always)]
-    fn span<L: Packet>(&self, rays: &Rays<L>, margin: f64) -> Option<Span> {
+    fn span<L: Packet>(&self, rays: &Rays<L>, margin: f64) -> Option<(Span, L)> {
         let Rays { o, d, t_max, active } = *rays;
         let (zero, inf) = (L::of(0.0), L::of(f64::INFINITY));
         // Which rays reach the bound is decided first, without a square
@@ -151,10 +151,14 @@ impl Bound {
             }
         };
         // Lane values: exact in the packet's precision.
-        Some(Span {
-            enter: Constant::new(L::select(reached, enter, inf).min_lane()),
-            leave: Constant::new(L::select(reached, leave, -inf).max_lane()),
-        })
+        let enter = L::select(reached, enter, inf);
+        Some((
+            Span {
+                enter: Constant::new(enter.min_lane()),
+                leave: Constant::new(L::select(reached, leave, -inf).max_lane()),
+            },
+            enter,
+        ))
     }
 }
 
@@ -290,7 +294,13 @@ struct Candidate {
     /// Whether its SDF changes no faster than the point moves (all but the
     /// Mandelbulb's estimator): exact culling then keeps a record of it.
     lipschitz: bool,
+    /// For a plane with bounded steps in a scene of many planes (a
+    /// [`PlaneTree`]), where its lanes' entries are in
+    /// [`Candidates::entries`] (`NO_ENTRIES` for none).
+    entries: u32,
 }
+
+const NO_ENTRIES: u32 = u32::MAX;
 
 /// The objects a packet of rays evaluates, by `span.enter`: scratch space
 /// reused from march to march (one per thread), so that the render loop
@@ -298,6 +308,9 @@ struct Candidate {
 #[derive(Default)]
 struct Candidates {
     list: Vec<Candidate>,
+    /// Per candidate plane (with bounded steps), the t at which each lane
+    /// comes within the margin of it (+∞ for lanes that do not).
+    entries: Vec<[f64; MAX_LANES]>,
     /// For exact culling, one per candidate (see
     /// [`PacketTracer::nearest_exact`]).
     records: Vec<Record>,
@@ -607,9 +620,11 @@ impl<'a> PacketTracer<'a> {
     #[inline(always)]
     fn fill<L: Packet>(&self, rays: &Rays<L>, cull: Option<f64>, c: &mut Candidates) {
         c.list.clear();
+        c.entries.clear();
         let mut planes_beyond = f64::INFINITY;
         match cull {
             None => c.list.extend((0..self.objects.len() as u32).map(|object| Candidate {
+                entries: NO_ENTRIES,
                 span: Span::ALWAYS,
                 object,
                 lipschitz: self.lipschitz[object as usize],
@@ -618,11 +633,20 @@ impl<'a> PacketTracer<'a> {
                 let mut consider = inlined(
                     #[inline(always)]
                     |object: u32| {
-                        let span = self.bounds[object as usize].span(rays, margin);
-                        if let Some(span) = span {
-                            c.list.push(Candidate { span, object, lipschitz: self.lipschitz[object as usize] });
+                        let bound = &self.bounds[object as usize];
+                        let Some((span, enter)) = bound.span(rays, margin) else { return false };
+                        let mut entries = NO_ENTRIES;
+                        // Only with many planes: the load and compare cost
+                        // bench96 and scene0 5% (tools/ab-render, 0.94x and
+                        // 0.95x) and saved them little.
+                        if self.bounded && self.planes.is_some() && bound.is_plane() {
+                            entries = c.entries.len() as u32;
+                            let mut lanes = [f64::INFINITY; MAX_LANES];
+                            enter.store(&mut lanes);
+                            c.entries.push(lanes);
                         }
-                        span.is_some()
+                        c.list.push(Candidate { span, object, lipschitz: self.lipschitz[object as usize], entries });
+                        true
                     },
                 );
                 // Planes are unbounded: each is tested, first in scalar
@@ -734,6 +758,14 @@ impl<'a> PacketTracer<'a> {
                 break;
             }
             if skip_behind && !(active & t.le(L::constant(cand.span.leave))).any() {
+                continue;
+            }
+            // A plane that no active lane's step reaches its own entry of:
+            // the packet's entry is its earliest lane's, and a packet whose
+            // lanes went far apart (reflections toward thousands of nearly
+            // parallel planes) evaluated every plane one lane had come near
+            // at every later step of every lane.
+            if cand.entries != NO_ENTRIES && !reach.ge(L::load(&c.entries[cand.entries as usize])).any() {
                 continue;
             }
             let mut d = self.objects[cand.object as usize].distance(p);
@@ -860,7 +892,7 @@ impl<'a> PacketTracer<'a> {
                     |object: u32| {
                         if !c.is_candidate(object) && self.may_be_nearer(object, p, reach(), active) {
                             let lipschitz = self.lipschitz[object as usize];
-                            c.promote(Candidate { span: Span::ALWAYS, object, lipschitz });
+                            c.promote(Candidate { span: Span::ALWAYS, object, lipschitz, entries: NO_ENTRIES });
                             upper.set(upper.get().min(self.upper_distance(object, p)));
                         }
                     },
