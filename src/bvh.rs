@@ -51,9 +51,6 @@ pub struct Bvh {
 impl Bvh {
     /// Most objects per leaf.
     pub const LEAF: usize = 4;
-    /// Depth bound of the traversal stack: median splits give a depth of
-    /// log2(n / LEAF) + 1, far below this for any scene that fits in memory.
-    const STACK: usize = 64;
 
     /// Builds the hierarchy over balls given as (item, centre, radius).
     pub fn build(balls: &[(u32, DVec3, f64)]) -> Bvh {
@@ -100,27 +97,73 @@ impl Bvh {
     /// (and all of whose ancestors it accepts).
     #[inline(always)]
     pub fn visit(&self, mut reaches: impl FnMut(&Aabb) -> bool, mut leaf: impl FnMut(u32)) {
-        if self.nodes.is_empty() {
-            return;
+        depth_first(
+            &self.nodes,
+            &self.items,
+            &mut (),
+            #[inline(always)]
+            |_, node| reaches(&node.bounds),
+            #[inline(always)]
+            |_, item| leaf(item),
+            "bounding volume hierarchy",
+        );
+    }
+}
+
+impl Linked for Node {
+    #[inline(always)]
+    fn link(&self) -> (u32, u32) {
+        (self.start, self.count)
+    }
+}
+
+/// A node of a binary tree laid out as [`Bvh`]'s (and
+/// [`PlaneTree`](crate::planes::PlaneTree)'s): `(start, count)`, a leaf of
+/// the items `items[start..start + count]` or, with `count == 0`, an inner
+/// node whose children are nodes `start` and `start + 1`.
+pub(crate) trait Linked {
+    fn link(&self) -> (u32, u32);
+}
+
+/// Depth bound of the traversal stack: median splits give a depth of
+/// log2(n / leaf size) + 1, far below this for any scene that fits in
+/// memory.
+const STACK: usize = 64;
+
+/// Calls `leaf` with every item under a node that `accept` takes (and all
+/// of whose ancestors it takes), depth first from node 0, both with
+/// `state` (so that `leaf` may tighten `accept`). A fixed-size stack: no
+/// allocation. `what` names the tree in the message if it is too deep.
+#[inline(always)]
+pub(crate) fn depth_first<N: Linked, S>(
+    nodes: &[N],
+    items: &[u32],
+    state: &mut S,
+    mut accept: impl FnMut(&mut S, &N) -> bool,
+    mut leaf: impl FnMut(&mut S, u32),
+    what: &str,
+) {
+    if nodes.is_empty() {
+        return;
+    }
+    let mut stack = [0u32; STACK];
+    let mut top = 1;
+    while top > 0 {
+        top -= 1;
+        let node = &nodes[stack[top] as usize];
+        if !accept(state, node) {
+            continue;
         }
-        let mut stack = [0u32; Self::STACK];
-        let mut top = 1;
-        while top > 0 {
-            top -= 1;
-            let node = self.nodes[stack[top] as usize];
-            if !reaches(&node.bounds) {
-                continue;
+        let (start, count) = node.link();
+        if count > 0 {
+            for &item in &items[start as usize..(start + count) as usize] {
+                leaf(state, item);
             }
-            if node.count > 0 {
-                for &item in &self.items[node.start as usize..(node.start + node.count) as usize] {
-                    leaf(item);
-                }
-            } else {
-                assert!(top + 2 <= Self::STACK, "bounding volume hierarchy deeper than {}", Self::STACK);
-                stack[top] = node.start + 1;
-                stack[top + 1] = node.start;
-                top += 2;
-            }
+        } else {
+            assert!(top + 2 <= STACK, "{what} deeper than {STACK}");
+            stack[top] = start + 1;
+            stack[top + 1] = start;
+            top += 2;
         }
     }
 }

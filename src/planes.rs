@@ -23,16 +23,15 @@
 //! components (scaled by a length, so that they weigh like offsets) and
 //! the offsets, leaves of up to [`PlaneTree::LEAF`] planes. `q` is the
 //! point of a group's middle plane nearest a given point (the camera),
-//! where rays start. Traversal uses a fixed-size stack: the render loop
-//! allocates nothing.
+//! where rays start. Traversal is the hierarchy's own ([`depth_first`]):
+//! the render loop allocates nothing.
 //!
 //! (Asked at every step of a march instead, for the planes that step can
 //! reach, the tree cut the distance evaluations of a 100,000-object render
 //! 27-fold but visited about 200 groups a step and took longer at 10,000
 //! objects: docs/benchmarks.md.)
 
-use crate::real::{Constant, Real};
-use crate::vector::Vec3;
+use crate::bvh::{Linked, depth_first};
 use glam::DVec3;
 
 /// One plane as the tree takes it: an item index and `normal · p − offset`
@@ -51,13 +50,13 @@ impl HalfSpace {
 }
 
 /// A group of planes and the plane below all of them (see the module
-/// text), in both precisions.
+/// text).
 #[derive(Clone, Copy, Debug)]
 pub struct Group {
-    centre: [Constant; 3],
-    origin: [Constant; 3],
-    spread: [Constant; 3],
-    high: Constant,
+    centre: DVec3,
+    origin: DVec3,
+    spread: DVec3,
+    high: f64,
     /// A leaf: its planes are `items[start..start + count]`. Inner node
     /// (`count == 0`): its children are nodes `start` and `start + 1`.
     start: u32,
@@ -65,32 +64,22 @@ pub struct Group {
 }
 
 impl Group {
-    /// A lower bound of the distance from `p` to every plane of the group.
-    #[inline(always)]
-    pub fn below<R: Real>(&self, p: Vec3<R>) -> R {
-        let r = p - vector(self.origin);
-        vector::<R>(self.centre).dot(r) - vector::<R>(self.spread).dot(r.abs()) - R::constant(self.high)
-    }
-}
-
-impl Group {
     /// A lower bound of the distance to every plane of the group from every
-    /// point of the box `centre ± half` (`half` ≥ 0).
+    /// point of the box `centre ± half` (`half` ≥ 0; zero for a point).
+    #[inline(always)]
     pub fn lowest_in(&self, centre: DVec3, half: DVec3) -> f64 {
-        let wide = |c: [Constant; 3]| DVec3::new(c[0].wide(), c[1].wide(), c[2].wide());
-        let (c, s) = (wide(self.centre), wide(self.spread));
-        let r = centre - wide(self.origin);
+        let r = centre - self.origin;
         // Over the box, c · (p − q) ≥ c · r − |c| · half and
         // |p − q| ≤ |r| + half, per component.
-        c.dot(r) - c.abs().dot(half) - s.dot(r.abs() + half) - self.high.wide()
+        self.centre.dot(r) - self.centre.abs().dot(half) - self.spread.dot(r.abs() + half) - self.high
     }
 }
 
-/// A constant vector in `R` (a function, not a closure: kernels inline it
-/// with their target features).
-#[inline(always)]
-fn vector<R: Real>(c: [Constant; 3]) -> Vec3<R> {
-    Vec3::new(R::constant(c[0]), R::constant(c[1]), R::constant(c[2]))
+impl Linked for Group {
+    #[inline(always)]
+    fn link(&self) -> (u32, u32) {
+        (self.start, self.count)
+    }
 }
 
 /// The hierarchy: groups over the planes it was built from, by item.
@@ -103,8 +92,6 @@ pub struct PlaneTree {
 impl PlaneTree {
     /// Most planes per leaf.
     pub const LEAF: usize = 4;
-    /// Depth bound of the traversal stack (median splits: log2(n / LEAF) + 1).
-    const STACK: usize = 64;
 
     /// Builds the tree over `planes`, with group origins chosen near `eye`;
     /// a difference of normals weighs as much as `scale` times that
@@ -115,22 +102,14 @@ impl PlaneTree {
             return tree;
         }
         let mut work = planes.to_vec();
-        tree.nodes.push(Self::group(&work, eye, 0, 0));
+        tree.nodes.push(Self::group(&work, eye));
         tree.split(0, &mut work, 0, eye, scale);
         tree.items = work.iter().map(|h| h.item).collect();
         tree
     }
 
-    pub fn len(&self) -> usize {
-        self.items.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.items.is_empty()
-    }
-
     /// The bounding plane of `part` (see the module text).
-    fn group(part: &[HalfSpace], eye: DVec3, start: u32, count: u32) -> Group {
+    fn group(part: &[HalfSpace], eye: DVec3) -> Group {
         let lo = part.iter().fold(DVec3::INFINITY, |m, h| m.min(h.normal));
         let hi = part.iter().fold(DVec3::NEG_INFINITY, |m, h| m.max(h.normal));
         let centre = (lo + hi) * 0.5;
@@ -142,8 +121,7 @@ impl PlaneTree {
         let c2 = centre.length_squared();
         let origin = if c2 > 1e-12 { eye - centre * ((centre.dot(eye) - mean) / c2) } else { eye };
         let high = part.iter().map(|h| h.offset - h.normal.dot(origin)).fold(f64::NEG_INFINITY, f64::max);
-        let c = |v: DVec3| [Constant::new(v.x), Constant::new(v.y), Constant::new(v.z)];
-        Group { centre: c(centre), origin: c(origin), spread: c(spread), high: Constant::new(high), start, count }
+        Group { centre, origin, spread, high, start: 0, count: 0 }
     }
 
     /// Fills node `at` (already bounding `part`, which starts at `offset`
@@ -171,8 +149,8 @@ impl PlaneTree {
         let first = self.nodes.len();
         self.nodes[at].start = first as u32;
         let (left, right) = part.split_at_mut(mid);
-        self.nodes.push(Self::group(left, eye, 0, 0));
-        self.nodes.push(Self::group(right, eye, 0, 0));
+        self.nodes.push(Self::group(left, eye));
+        self.nodes.push(Self::group(right, eye));
         self.split(first, left, offset, eye, scale);
         self.split(first + 1, right, offset + mid, eye, scale);
     }
@@ -182,34 +160,8 @@ impl PlaneTree {
     /// `leaf` may change to tighten `near` as planes are found (groups are
     /// tried depth first).
     #[inline(always)]
-    pub fn visit<S>(
-        &self,
-        state: &mut S,
-        mut near: impl FnMut(&mut S, &Group) -> bool,
-        mut leaf: impl FnMut(&mut S, u32),
-    ) {
-        if self.nodes.is_empty() {
-            return;
-        }
-        let mut stack = [0u32; Self::STACK];
-        let mut top = 1;
-        while top > 0 {
-            top -= 1;
-            let node = &self.nodes[stack[top] as usize];
-            if !near(state, node) {
-                continue;
-            }
-            if node.count > 0 {
-                for &item in &self.items[node.start as usize..(node.start + node.count) as usize] {
-                    leaf(state, item);
-                }
-            } else {
-                assert!(top + 2 <= Self::STACK, "plane tree deeper than {}", Self::STACK);
-                stack[top] = node.start + 1;
-                stack[top + 1] = node.start;
-                top += 2;
-            }
-        }
+    pub fn visit<S>(&self, state: &mut S, near: impl FnMut(&mut S, &Group) -> bool, leaf: impl FnMut(&mut S, u32)) {
+        depth_first(&self.nodes, &self.items, state, near, leaf, "plane tree");
     }
 }
 
@@ -266,12 +218,12 @@ mod tests {
             let mut seen = vec![0; n];
             tree.visit(&mut seen, |_, _| true, |seen, i| seen[i as usize] += 1);
             assert!(seen.iter().all(|&s| s == 1), "n = {n}");
-            assert_eq!(tree.len(), n);
+            assert_eq!(tree.items.len(), n);
             // A plane's groups are its leaf and every node above it.
             for (at, node) in tree.nodes.iter().enumerate() {
                 let under = under(&tree, at);
                 for &p in &points {
-                    let low = node.below(Vec3::<f64>::of(p));
+                    let low = node.lowest_in(p, DVec3::ZERO);
                     for &i in &under {
                         let d = h[i as usize].distance(p);
                         assert!(low <= d + 1e-9 * (1.0 + d.abs()), "n = {n}, node {at}: {low} above {d}");
@@ -323,7 +275,7 @@ mod tests {
                 &mut found,
                 |_, g| {
                     tested.set(tested.get() + 1);
-                    g.below(Vec3::<f64>::of(p)) <= within
+                    g.lowest_in(p, DVec3::ZERO) <= within
                 },
                 |found, i| {
                     if h[i as usize].distance(p) <= within {
