@@ -49,6 +49,59 @@ impl HalfSpace {
     }
 }
 
+/// The planes that wall in `eye`: of those with `eye` on their positive
+/// side, the ones first met along rays from `eye` in `DIRECTIONS` directions
+/// spread evenly over the sphere, the `most` met most often (all of them
+/// when there are at most `most`).
+///
+/// Why: a ray that starts on the positive side of a plane and heads toward
+/// it cannot march past it (the scene's distance is at most the plane's,
+/// which falls to zero where the ray crosses it), so a packet's segments
+/// end at their first such plane, and the objects beyond it are not its
+/// candidates. The walls around the camera are the planes camera rays,
+/// and the shadow and reflection rays from what they hit, most often end
+/// at. Any subset would be correct; these are the ones worth testing.
+pub fn walls(planes: &[HalfSpace], eye: DVec3, most: usize) -> Vec<HalfSpace> {
+    let facing: Vec<HalfSpace> = planes.iter().copied().filter(|h| h.distance(eye) > 0.0).collect();
+    if facing.len() <= most {
+        return facing;
+    }
+    const DIRECTIONS: usize = 1024;
+    // A Fibonacci sphere, directions in arrays so that the loop over them
+    // vectorises: 16,666 planes take about 17 million tests.
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let (mut xs, mut ys, mut zs) = ([0.0; DIRECTIONS], [0.0; DIRECTIONS], [0.0; DIRECTIONS]);
+    for (i, ((x, y), z)) in xs.iter_mut().zip(&mut ys).zip(&mut zs).enumerate() {
+        *z = 1.0 - (2 * i + 1) as f64 / DIRECTIONS as f64;
+        let r = (1.0 - *z * *z).sqrt();
+        let phi = golden * i as f64;
+        (*x, *y) = (r * phi.cos(), r * phi.sin());
+    }
+    let mut first = [f64::INFINITY; DIRECTIONS];
+    let mut which = [u32::MAX; DIRECTIONS];
+    for (k, h) in facing.iter().enumerate() {
+        let height = h.distance(eye);
+        let n = h.normal;
+        let met = first.iter_mut().zip(which.iter_mut());
+        for ((first, which), ((x, y), z)) in met.zip(xs.iter().zip(&ys).zip(&zs)) {
+            // Toward the plane at rate `approach`, met at height / approach.
+            let approach = -(n.x * x + n.y * y + n.z * z);
+            if approach > 0.0 && height < *first * approach {
+                *first = height / approach;
+                *which = k as u32;
+            }
+        }
+    }
+    let mut met = vec![0u32; facing.len()];
+    for &k in which.iter().filter(|&&k| k != u32::MAX) {
+        met[k as usize] += 1;
+    }
+    let mut order: Vec<usize> = (0..facing.len()).filter(|&k| met[k] > 0).collect();
+    order.sort_by_key(|&k| (std::cmp::Reverse(met[k]), k));
+    order.truncate(most);
+    order.into_iter().map(|k| facing[k]).collect()
+}
+
 /// A group of planes and the plane below all of them (see the module
 /// text).
 #[derive(Clone, Copy, Debug)]
@@ -290,5 +343,41 @@ mod tests {
             println!("at {p}: {} planes within {within}, {tested} of {} groups tested", found.len(), tree.nodes.len());
             assert!(tested < h.len() / 2, "{tested} groups tested at {p}: no fewer than a scan's half");
         }
+    }
+
+    /// In a room of six walls with 200 planes outside it, parallel to its
+    /// walls and farther out, and 20 planes the eye is below: the walls
+    /// around the eye are the room's six (every direction meets one of them
+    /// first), whatever the order of the planes; with few planes, every one
+    /// the eye is above.
+    #[test]
+    fn walls_are_the_planes_around_the_eye() {
+        let eye = DVec3::new(0.5, -0.25, 1.0);
+        let axes = [DVec3::X, DVec3::Y, DVec3::Z, -DVec3::X, -DVec3::Y, -DVec3::Z];
+        // n · p − offset ≥ 0 inside: offset −(5 + far) puts the wall 5 + far
+        // from the origin, facing in.
+        let mut h: Vec<HalfSpace> = (0..206u32)
+            .map(|item| {
+                let far = if item < 6 { 0.0 } else { 1.0 + item as f64 * 0.1 };
+                HalfSpace { item, normal: axes[item as usize % 6], offset: -(5.0 + far) }
+            })
+            .collect();
+        // The eye is below these (they face away from it).
+        h.extend((0..20u32).map(|i| HalfSpace { item: 206 + i, normal: axes[i as usize % 6], offset: 3.0 }));
+        let mut rng = Rng::new(2);
+        for round in 0..3 {
+            let found = walls(&h, eye, 32);
+            let mut items: Vec<u32> = found.iter().map(|w| w.item).collect();
+            items.sort();
+            assert_eq!(items, vec![0, 1, 2, 3, 4, 5], "round {round}");
+            // Shuffled: the answer does not depend on the order.
+            for i in (1..h.len()).rev() {
+                h.swap(i, (rng.next_f64() * (i + 1) as f64) as usize % (i + 1));
+            }
+        }
+        let few: Vec<HalfSpace> = h.iter().copied().filter(|w| w.item < 10 || w.item >= 220).collect();
+        let mut items: Vec<u32> = walls(&few, eye, 32).iter().map(|w| w.item).collect();
+        items.sort();
+        assert_eq!(items, vec![0, 1, 2, 3, 4, 5, 6, 7, 8, 9]);
     }
 }

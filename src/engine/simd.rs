@@ -407,6 +407,9 @@ const MAX_LANES: usize = 16;
 /// a [`PlaneTree`].
 const PLANE_TREE_MIN: usize = 32;
 
+/// Most planes a packet clips its segments by ([`PacketTracer::walled`]).
+const WALLS: usize = 32;
+
 impl Candidates {
     /// Starts the exact-culling records of a march over `objects` objects,
     /// once `list` holds its candidates.
@@ -488,6 +491,10 @@ pub(crate) struct PacketTracer<'a> {
     /// similar normals (see [`crate::planes`]), through which a packet
     /// finds its candidate planes.
     planes: Option<PlaneTree>,
+    /// With culling, up to [`WALLS`] planes around the camera (see
+    /// [`crate::planes::walls`]): normal and offset. A packet's segments end
+    /// where each ray first meets one of them ([`PacketTracer::walled`]).
+    walls: Vec<[Constant; 4]>,
     materials: Vec<Material>,
     lights: Vec<(DVec3, DVec3)>,
     camera: Camera,
@@ -529,16 +536,23 @@ impl<'a> PacketTracer<'a> {
         }
         let slack = cull_margin(scene, settings, camera.origin);
         let bounded = culling == Culling::Bounded && !matches!(settings.shadows, Shadows::Soft { .. });
-        let planes = (culling != Culling::Off && unbounded.len() > PLANE_TREE_MIN).then(|| {
-            let planes: Vec<HalfSpace> = unbounded
+        let half_spaces: Vec<HalfSpace> = unbounded
+            .iter()
+            .map(|&item| match bounds[item as usize] {
+                Bound::HalfSpace { normal, offset } => HalfSpace { item, normal, offset },
+                Bound::Ball { .. } => unreachable!("only planes are unbounded"),
+            })
+            .collect();
+        let planes = (culling != Culling::Off && unbounded.len() > PLANE_TREE_MIN)
+            .then(|| PlaneTree::build(&half_spaces, camera.origin, 0.25 * settings.max_distance));
+        let walls = if culling == Culling::Off {
+            Vec::new()
+        } else {
+            crate::planes::walls(&half_spaces, camera.origin, WALLS)
                 .iter()
-                .map(|&item| match bounds[item as usize] {
-                    Bound::HalfSpace { normal, offset } => HalfSpace { item, normal, offset },
-                    Bound::Ball { .. } => unreachable!("only planes are unbounded"),
-                })
-                .collect();
-            PlaneTree::build(&planes, camera.origin, 0.25 * settings.max_distance)
-        });
+                .map(|h| [h.normal.x, h.normal.y, h.normal.z, h.offset].map(Constant::new))
+                .collect()
+        };
         PacketTracer {
             culling,
             specialize,
@@ -573,6 +587,7 @@ impl<'a> PacketTracer<'a> {
                 .collect(),
             bvh: Bvh::build(&balls),
             planes,
+            walls,
             unbounded,
             objects,
             materials: scene.objects.iter().map(|o| o.material.clone()).collect(),
@@ -604,6 +619,7 @@ impl<'a> PacketTracer<'a> {
             return;
         }
         let cull = self.cull.map(|margin| margin + reach);
+        let rays = &Rays { t_max: self.walled(rays), ..*rays };
         self.fill(rays, cull, c);
         let bulb = |c: &Candidate| matches!(self.objects[c.object as usize].shape, Shape::Mandelbulb(_));
         if cull.is_some() && c.list.iter().any(bulb) {
@@ -615,6 +631,40 @@ impl<'a> PacketTracer<'a> {
             // same image.
             self.fill(rays, None, c);
         }
+    }
+
+    /// Per lane, how far a ray of `rays` can march: to its `t_max`, or to
+    /// where it first meets one of the [walls](crate::planes::walls) it
+    /// starts above and heads toward, whichever is nearer. A ray cannot
+    /// cross such a plane (the scene's distance is at most the plane's, and
+    /// so is every step: a step of the relaxed rule can be ω times that,
+    /// which ω·t bounds); the objects beyond are then not candidates.
+    /// Rounding is covered by the slack added to each height (as to every
+    /// bound, [`cull_margin`]) and a relative margin of 10⁻³ on t. (A ray
+    /// that starts below a wall does not move: the wall's distance there is
+    /// negative.)
+    #[inline(always)]
+    fn walled<L: Packet>(&self, rays: &Rays<L>) -> L {
+        if self.walls.is_empty() {
+            return rays.t_max;
+        }
+        let zero = L::of(0.0);
+        // The nearest meeting so far, as height / approach (approach 0:
+        // none), compared without dividing.
+        let (mut height, mut approach) = (L::of(1.0), zero);
+        let slack = L::of(self.slack);
+        for w in &self.walls {
+            let n = Vec3::new(L::constant(w[0]), L::constant(w[1]), L::constant(w[2]));
+            let h = rays.o.dot(n) - L::constant(w[3]) + slack;
+            let a = -rays.d.dot(n);
+            let nearer = h.gt(zero) & a.gt(zero) & (h * approach).lt(height * a);
+            height = L::select(nearer, h, height);
+            approach = L::select(nearer, a, approach);
+        }
+        let met = rays.active & approach.gt(zero);
+        let relaxation = self.stepping.relaxation.max(self.shadow_stepping.relaxation).max(1.0);
+        let t = height / L::select(met, approach, L::of(1.0)) * L::of(relaxation * (1.0 + 1e-3));
+        L::select(met, t.min(rays.t_max), rays.t_max)
     }
 
     #[inline(always)]
