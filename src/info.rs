@@ -134,12 +134,25 @@ fn specialization(scene: &Scene, counts: &[usize], out: &mut String) {
         if s.specular == 0.0 { "left out (specular coefficient 0)" } else { "evaluated (specular coefficient > 0)" }
     );
     let bounded = scene.objects.len() - counts[1];
+    let planes = crate::engine::plane_culling(scene);
     let _ = writeln!(
         out,
-        "  culling (default {}): {bounded} bounding balls in a hierarchy, {} half-spaces (planes)",
+        "  culling (default {}): {bounded} bounding balls in a hierarchy, {} half-spaces (planes){}",
         crate::engine::Culling::DEFAULT.name(),
-        counts[1]
+        planes.planes,
+        match (planes.planes, planes.tree) {
+            (0, _) => "",
+            (_, true) => " in a tree of groups of similar normals",
+            (_, false) => " tested one by one",
+        }
     );
+    if planes.walls > 0 {
+        let _ = writeln!(
+            out,
+            "  segments end at the first of {} planes around the camera a ray heads toward (walls)",
+            planes.walls
+        );
+    }
 }
 
 fn v(p: DVec3) -> String {

@@ -107,7 +107,8 @@ fn info_describes_the_scene() {
         "planes in the cheap form (unrotated, a coordinate axis for normal: one coordinate less the displacement): 1 of 1",
         "reflection rays: none",
         "shadow rays: only toward lights in front",
-        "culling (default bounded): 1 bounding balls in a hierarchy, 1 half-spaces",
+        "culling (default bounded): 1 bounding balls in a hierarchy, 1 half-spaces (planes) tested one by one",
+        "segments end at the first of 1 planes around the camera",
     ] {
         assert!(text.contains(key), "{key:?} missing in {text}");
     }
@@ -121,6 +122,18 @@ fn info_describes_the_scene() {
     for key in ["rotation skipped (identity): 1 of 2 objects", "reflection rays: only from the 1 reflective objects"] {
         assert!(text.contains(key), "{key:?} missing in {text}");
     }
+    // Many planes go into a tree, and at most 32 of them are walls.
+    assert!(sphere(&["generate", "--objects", "300", "-o", "many.json"], dir.path()).status.success());
+    let text = String::from_utf8_lossy(&sphere(&["info", "many.json"], dir.path()).stdout).into_owned();
+    assert!(text.contains("50 half-spaces (planes) in a tree of groups"), "no plane tree in {text}");
+    let walls: usize = text
+        .split("segments end at the first of ")
+        .nth(1)
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no walls in {text}"));
+    // The floor, the back wall and some of the hidden planes; never all 50.
+    assert!((2..=32).contains(&walls), "{walls} walls");
 }
 
 #[test]

@@ -19,7 +19,7 @@ use std::time::Instant;
 
 pub use algorithmic::Algorithmic;
 pub use baseline::Baseline;
-pub use simd::Simd;
+pub use simd::{PlaneCulling, Simd, plane_culling};
 
 /// The scalar engines' number types: plain floats, or in a build with the
 /// `flops` feature, floats that count their operations.

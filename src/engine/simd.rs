@@ -54,6 +54,26 @@ impl Engine for Simd {
 }
 
 /// Renders with the lanes of `isa`, one band of packet tiles per task.
+/// How the `simd` engine's default culling treats a scene's planes (for
+/// `sphere info`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PlaneCulling {
+    /// Planes in the scene.
+    pub planes: usize,
+    /// Whether they go into a [`PlaneTree`] (more than [`PLANE_TREE_MIN`]).
+    pub tree: bool,
+    /// Planes around the camera that end packets' segments
+    /// ([`crate::planes::walls`]).
+    pub walls: usize,
+}
+
+/// What [`PlaneCulling`] the renderer would use for `scene`: read from a
+/// tracer built as a render builds it.
+pub fn plane_culling(scene: &Scene) -> PlaneCulling {
+    let tracer = PacketTracer::new(scene, &scene.settings, Culling::DEFAULT, true);
+    PlaneCulling { planes: tracer.unbounded.len(), tree: tracer.planes.is_some(), walls: tracer.walls.len() }
+}
+
 pub(crate) fn render_with(job: &Job, isa: Isa) -> (Image, Counters) {
     let tracer = PacketTracer::new(job.scene, job.settings, job.culling, job.specialize);
     let (f32s, f64s) = isa.lanes();
