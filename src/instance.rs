@@ -69,11 +69,10 @@ impl<S: Sdf> Instance<S> {
         let q = p - Vec3::new(x, y, z);
         match &self.rows {
             // As `Vec3::transform`, term by term.
-            Some(rows) => {
-                let row =
-                    |r: &[Constant; 3]| q.x * R::constant(r[0]) + q.y * R::constant(r[1]) + q.z * R::constant(r[2]);
-                self.shape.distance(Vec3::new(row(&rows[0]), row(&rows[1]), row(&rows[2])))
-            }
+            // A function, not a closure: LLVM left a closure here out of
+            // line in the f32 kernels, where it then ran without their
+            // vector instructions (a call per rotated object per step).
+            Some(rows) => self.shape.distance(Vec3::new(row(q, &rows[0]), row(q, &rows[1]), row(q, &rows[2]))),
             None => match self.axis {
                 Some((axis, negative, displacement)) => {
                     let along = [q.x, q.y, q.z][axis];
@@ -94,6 +93,12 @@ impl<S: Sdf> Instance<S> {
             None => g,
         })
     }
+}
+
+/// One row of a rotation matrix times `q`.
+#[inline(always)]
+fn row<R: Real>(q: Vec3<R>, r: &[Constant; 3]) -> R {
+    q.x * R::constant(r[0]) + q.y * R::constant(r[1]) + q.z * R::constant(r[2])
 }
 
 #[cfg(test)]

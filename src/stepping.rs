@@ -166,6 +166,9 @@ pub struct Stepper<R> {
 }
 
 impl<R: Real> Stepper<R> {
+    /// (Inlined: the packet kernels build one per march, and a call out of
+    /// a kernel runs without its vector instructions.)
+    #[inline(always)]
     pub fn new(stepping: &Stepping, epsilon: f64) -> Self {
         Stepper {
             eps: R::of(epsilon),
@@ -224,8 +227,7 @@ impl<R: Real> Stepper<R> {
         for (v, q) in v.iter_mut().zip(points) {
             *v = f(q);
         }
-        let span = |i: usize| points[i] - points[i + 1];
-        let (sx, sy, sz) = (span(0).x, span(2).y, span(4).z);
+        let (sx, sy, sz) = (points[0].x - points[1].x, points[2].y - points[3].y, points[4].z - points[5].z);
         Vec3::new((v[0] - v[1]) / sx, (v[2] - v[3]) / sy, (v[4] - v[5]) / sz)
     }
 

@@ -263,7 +263,10 @@ impl<L: Packet> Slabs<L> {
     #[inline(always)]
     fn new(rays: &Rays<L>) -> Self {
         let (zero, tiny) = (L::of(0.0), L::of(1e-20));
-        let safe = |x: L| L::select(x.abs().lt(tiny), L::select(x.lt(zero), -tiny, tiny), x);
+        let safe = inlined(
+            #[inline(always)]
+            |x: L| L::select(x.abs().lt(tiny), L::select(x.lt(zero), -tiny, tiny), x),
+        );
         let one = L::of(1.0);
         Slabs { inv: Vec3::new(one / safe(rays.d.x), one / safe(rays.d.y), one / safe(rays.d.z)) }
     }
@@ -754,6 +757,7 @@ impl<'a> PacketTracer<'a> {
                     // are those of the test one by one).
                     Some(tree) => tree.visit(
                         &mut planes_beyond,
+                        #[inline(always)]
                         |beyond, group| {
                             let lowest = group.lowest_in(centre, half);
                             if lowest > margin {
@@ -768,6 +772,10 @@ impl<'a> PacketTracer<'a> {
                 self.bvh.visit(
                     #[inline(always)]
                     |b| slabs.reach(rays, b, margin),
+                    // Inlined, like every closure of a kernel: left out of
+                    // line, the bound tests of the balls ran without the
+                    // kernel's vector instructions (`perf`: 7% of scene0).
+                    #[inline(always)]
                     |object| {
                         consider(object);
                     },
@@ -1159,7 +1167,11 @@ impl<'a> PacketTracer<'a> {
             let o = &self.objects[obj as usize];
             let grad = match self.gradients[obj as usize] {
                 Some(n) => Vec3::of(n),
-                None => stepper.gradient(p, |q| o.distance(q)),
+                None => stepper.gradient(
+                    p,
+                    #[inline(always)]
+                    |q| o.distance(q),
+                ),
             };
             g = Vec3::select(mine, grad, g);
             todo = todo & !mine;

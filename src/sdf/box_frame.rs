@@ -14,7 +14,6 @@ pub struct BoxFrame {
 impl Sdf for BoxFrame {
     #[inline(always)]
     fn distance<R: Real>(&self, p: Vec3<R>) -> R {
-        let zero = R::of(0.0);
         let e = R::of(0.5 * self.thickness); // half the bar width
         // Fold into one octant: o is p relative to the box corner there.
         let o = p.abs() - Vec3::of(self.half_extents);
@@ -24,12 +23,19 @@ impl Sdf for BoxFrame {
         // Each bar is a box: along its own axis the bound is the box face
         // (o), across it the square (a). Distance to a box from its slab
         // offsets, as in `Cuboid`.
-        let bar = |q: Vec3<R>| q.max_scalar(zero).length() + q.max_element().min(zero);
         let along_x = bar(Vec3::new(o.x, a.y, a.z));
         let along_y = bar(Vec3::new(a.x, o.y, a.z));
         let along_z = bar(Vec3::new(a.x, a.y, o.z));
         along_x.min(along_y).min(along_z)
     }
+}
+
+/// The distance to a box from its slab offsets `q`. A function, not a
+/// closure: a closure here was left out of line in the SIMD kernels, and
+/// ran there without their vector instructions.
+#[inline(always)]
+fn bar<R: Real>(q: Vec3<R>) -> R {
+    q.max_scalar(R::of(0.0)).length() + q.max_element().min(R::of(0.0))
 }
 
 #[cfg(test)]
