@@ -82,8 +82,8 @@ pub fn walls(planes: &[HalfSpace], eye: DVec3, most: usize) -> Vec<HalfSpace> {
     for (k, h) in facing.iter().enumerate() {
         let height = h.distance(eye);
         let n = h.normal;
-        let met = first.iter_mut().zip(which.iter_mut());
-        for ((first, which), ((x, y), z)) in met.zip(xs.iter().zip(&ys).zip(&zs)) {
+        let slots = first.iter_mut().zip(which.iter_mut());
+        for ((first, which), ((x, y), z)) in slots.zip(xs.iter().zip(&ys).zip(&zs)) {
             // Toward the plane at rate `approach`, met at height / approach.
             let approach = -(n.x * x + n.y * y + n.z * z);
             if approach > 0.0 && height < *first * approach {

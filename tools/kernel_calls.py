@@ -18,8 +18,9 @@ import subprocess
 import sys
 from collections import Counter
 
-# The kernels: the trampolines of src/simd/isa.rs, by name.
-KERNEL = re.compile(r"^sphere::simd::isa::(with_avx512|with_avx2|with_portable|avx512_|avx2_|portable_)")
+# The kernels: the `#[target_feature]` trampolines of src/simd/isa.rs, by name (portable code
+# runs in ordinary functions and is not checked).
+KERNEL = re.compile(r"^sphere::simd::isa::(with_avx512|with_avx2|avx512_|avx2_)")
 # Calls into the crate's own code: a function of `sphere::` or a method of one of its types.
 OWN = re.compile(r"^<?sphere::")
 # Once per thread, on the way in: the thread-local candidate lists.

@@ -53,7 +53,6 @@ impl Engine for Simd {
     }
 }
 
-/// Renders with the lanes of `isa`, one band of packet tiles per task.
 /// How the `simd` engine's default culling treats a scene's planes (for
 /// `sphere info`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -74,6 +73,7 @@ pub fn plane_culling(scene: &Scene) -> PlaneCulling {
     PlaneCulling { planes: tracer.unbounded.len(), tree: tracer.planes.is_some(), walls: tracer.walls.len() }
 }
 
+/// Renders with the lanes of `isa`, one band of packet tiles per task.
 pub(crate) fn render_with(job: &Job, isa: Isa) -> (Image, Counters) {
     let tracer = PacketTracer::new(job.scene, job.settings, job.culling, job.specialize);
     let (f32s, f64s) = isa.lanes();
@@ -514,7 +514,7 @@ pub(crate) struct PacketTracer<'a> {
     /// similar normals (see [`crate::planes`]), through which a packet
     /// finds its candidate planes.
     planes: Option<PlaneTree>,
-    /// With culling, up to [`WALLS`] planes around the camera (see
+    /// With bounded culling, up to [`WALLS`] planes around the camera (see
     /// [`crate::planes::walls`]): normal and offset. A packet's segments end
     /// where each ray first meets one of them ([`PacketTracer::walled`]).
     walls: Vec<[Constant; 4]>,
@@ -568,13 +568,16 @@ impl<'a> PacketTracer<'a> {
             .collect();
         let planes = (culling != Culling::Off && unbounded.len() > PLANE_TREE_MIN)
             .then(|| PlaneTree::build(&half_spaces, camera.origin, 0.25 * settings.max_distance));
-        let walls = if culling == Culling::Off {
-            Vec::new()
-        } else {
+        // Only bounded culling ends segments at walls: exact culling chooses
+        // its candidates on its own path (`select`), and without culling
+        // there are none to choose.
+        let walls = if culling == Culling::Bounded {
             crate::planes::walls(&half_spaces, camera.origin, WALLS)
                 .iter()
                 .map(|h| [h.normal.x, h.normal.y, h.normal.z, h.offset].map(Constant::new))
                 .collect()
+        } else {
+            Vec::new()
         };
         PacketTracer {
             culling,
