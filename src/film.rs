@@ -53,10 +53,4 @@ impl Image {
     pub fn pixel(&self, x: u32, y: u32) -> &Pixel {
         &self.pixels[y as usize * self.width as usize + x as usize]
     }
-
-    /// The image after the tone map, as 8-bit sRGB, row-major RGB.
-    pub fn to_srgb8(&self, exposure: f64) -> Vec<u8> {
-        let map = crate::shading::ToneMap::new(exposure);
-        self.pixels.iter().flat_map(|p| p.rgb.map(|c| map.level(c))).collect()
-    }
 }

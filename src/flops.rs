@@ -154,11 +154,6 @@ macro_rules! counted {
                 Counted(self.0.ln())
             }
             #[inline(always)]
-            fn tan(self) -> Self {
-                add(TRANSCENDENTAL);
-                Counted(self.0.tan())
-            }
-            #[inline(always)]
             fn lt(self, o: Self) -> bool {
                 add(1);
                 self.0 < o.0
@@ -194,8 +189,14 @@ macro_rules! counted {
             fn is_finite(self) -> bool {
                 self.0.is_finite()
             }
-            const NAME: &'static str = <$t as Scalar>::NAME;
         }
+
+        crate::real::one_lane_packet!(
+            Counted<$t>,
+            std::mem::size_of::<$t>(),
+            |x: Counted<$t>| x.0 as f64,
+            |x: f64| Counted(x as $t)
+        );
     };
 }
 

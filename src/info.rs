@@ -2,7 +2,7 @@
 
 use crate::instance::Instance;
 use crate::scene::Scene;
-use crate::sdf::{KINDS, Shape};
+use crate::sdf::KINDS;
 use crate::settings::Shadows;
 use glam::DVec3;
 use std::fmt::Write;
@@ -12,12 +12,12 @@ use std::fmt::Write;
 pub fn describe(scene: &Scene) -> String {
     let mut out = String::new();
     let s = &scene.settings;
-    let mut counts = [0usize; KINDS.len()];
-    for o in &scene.objects {
-        counts[o.shape.kind_index()] += 1;
-    }
+    // Objects of each kind, by the kind's name, in the order of `KINDS`.
+    let counts: Vec<(&str, usize)> =
+        KINDS.iter().map(|&kind| (kind, scene.objects.iter().filter(|o| o.shape.kind() == kind).count())).collect();
+    let count = |kind: &str| counts.iter().find(|(k, _)| *k == kind).map_or(0, |&(_, n)| n);
     let _ = writeln!(out, "objects: {}", scene.objects.len());
-    for (kind, n) in KINDS.iter().zip(counts) {
+    for &(kind, n) in &counts {
         if n > 0 {
             let _ = writeln!(out, "  {kind}: {n}");
         }
@@ -37,7 +37,7 @@ pub fn describe(scene: &Scene) -> String {
             hi = hi.max(o.position + r);
         }
     }
-    let planes = counts[1];
+    let planes = scene.objects.iter().filter(|o| o.shape.bounding_radius().is_none()).count();
     if lo.x.is_finite() {
         let _ = write!(out, "bounds of the bounded objects: {} to {}", v(lo), v(hi));
         let _ =
@@ -60,7 +60,7 @@ pub fn describe(scene: &Scene) -> String {
     if rotated > 0 {
         features.push(format!("rotated objects: {rotated}"));
     }
-    if counts[7] > 0 {
+    if count("mandelbulb") > 0 {
         features.push("fractal distance estimator (mandelbulb)".to_string());
     }
     if s.spp > 1 {
@@ -88,10 +88,10 @@ pub fn describe(scene: &Scene) -> String {
 /// What the `simd` engine leaves out for this scene, decided once before
 /// the pixel loop (each line says what the engine does; nothing is listed
 /// that it does not do).
-fn specialization(scene: &Scene, counts: &[usize], out: &mut String) {
+fn specialization(scene: &Scene, counts: &[(&str, usize)], out: &mut String) {
     let s = &scene.settings;
     let _ = writeln!(out, "specialization (simd engine; --no-specialization turns it off, same image):");
-    let present: Vec<&str> = KINDS.iter().zip(counts).filter(|(_, n)| **n > 0).map(|(k, _)| *k).collect();
+    let present: Vec<&str> = counts.iter().filter(|(_, n)| *n > 0).map(|&(k, _)| k).collect();
     let _ = writeln!(
         out,
         "  shape kinds evaluated: {} (each object dispatches to its own kind; the others never run)",
@@ -101,7 +101,7 @@ fn specialization(scene: &Scene, counts: &[usize], out: &mut String) {
         scene.objects.iter().map(|o| Instance::skipping_identity(o.shape.clone(), o, s.rotation_convention)).collect();
     let identity = specialized.iter().filter(|i| i.to_local.is_none()).count();
     let _ = writeln!(out, "  rotation skipped (identity): {identity} of {} objects", scene.objects.len());
-    let planes = specialized.iter().filter(|i| matches!(i.shape, Shape::Plane(_))).count();
+    let planes = specialized.iter().filter(|i| i.half_space().is_some()).count();
     if planes > 0 {
         let axis = specialized.iter().filter(|i| i.is_axis_plane()).count();
         let _ = writeln!(
@@ -133,7 +133,7 @@ fn specialization(scene: &Scene, counts: &[usize], out: &mut String) {
         "  specular term: {}",
         if s.specular == 0.0 { "left out (specular coefficient 0)" } else { "evaluated (specular coefficient > 0)" }
     );
-    let bounded = scene.objects.len() - counts[1];
+    let bounded = scene.objects.iter().filter(|o| o.shape.bounding_radius().is_some()).count();
     let planes = crate::engine::plane_culling(scene);
     let _ = writeln!(
         out,

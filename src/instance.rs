@@ -3,7 +3,7 @@
 use crate::real::{Constant, Real};
 use crate::rotation::RotationConvention;
 use crate::scene::Object;
-use crate::sdf::{AxisPlane, Sdf};
+use crate::sdf::{AxisPlane, HalfSpace, Sdf};
 use crate::vector::Vec3;
 use glam::{DMat3, DVec3};
 
@@ -81,6 +81,14 @@ impl<S: Sdf> Instance<S> {
                 None => self.shape.distance(q),
             },
         }
+    }
+
+    /// For a plane, its positive side in the world frame:
+    /// `sdf(p) = n · M(p − c) − h = (Mᵀn) · p − ((Mᵀn) · c + h)`.
+    pub fn half_space(&self) -> Option<HalfSpace> {
+        let local = self.shape.half_space()?;
+        let normal = self.to_local.map_or(local.normal, |m| m.transpose() * local.normal);
+        Some(HalfSpace { normal, offset: normal.dot(self.position) + local.offset })
     }
 
     /// The world-frame gradient of [`Instance::distance`] where it is

@@ -10,6 +10,8 @@
 //! sphere::output::write_image("out.png".as_ref(), &render.image, scene.settings.exposure).unwrap();
 //! ```
 
+#![deny(unsafe_code)]
+
 pub mod bench;
 pub mod bvh;
 pub mod camera;

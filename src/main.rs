@@ -1,5 +1,7 @@
 //! The `sphere` command line: a thin layer over the library.
 
+#![deny(unsafe_code)]
+
 mod bench_cli;
 
 use clap::{Parser, Subcommand};
@@ -84,7 +86,7 @@ struct RenderArgs {
     #[arg(long, value_name = "N")]
     spp: Option<u32>,
     /// Engine to render with (see the list below; default: the fastest, simd).
-    #[arg(long, default_value = "simd")]
+    #[arg(long, default_value = engine::DEFAULT_ENGINE)]
     engine: String,
     /// Worker threads (default: one per core).
     #[arg(long)]

@@ -34,6 +34,65 @@ impl Format {
 /// EXR channel names of the AOV layers (besides R, G, B).
 pub const EXR_AOV_CHANNELS: [&str; 7] = ["depth", "normal.X", "normal.Y", "normal.Z", "object_id", "steps", "stalls"];
 
+/// The tone map of 8-bit outputs: exposure, clamp to [0, 1], sRGB encoding,
+/// rounding to the nearest of 256 levels. `linear` is the pixel's mean
+/// radiance over its samples (samples are averaged before this, never after).
+#[inline]
+pub fn tone_map(linear: f32, exposure: f64) -> u8 {
+    let v = ((linear as f64) * exposure).clamp(0.0, 1.0);
+    let encoded = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
+    (encoded * 255.0).round() as u8
+}
+
+/// [`tone_map`] for one exposure, by table: the least f32 radiance of each
+/// of the 255 levels above 0, found once by bisection over the floats with
+/// `tone_map` itself, so that a pixel takes a binary search instead of a
+/// `pow` and gets the same level (the map only rises with the radiance).
+/// The formula's `pow` was 4.6% of the samples of a 2000x1000 scene0 render
+/// with its PNG (`perf record`, 1 thread), about 7% of the render's time.
+pub struct ToneMap {
+    /// `least[k - 1]`: the least radiance that maps to level k or above.
+    least: [f32; 255],
+    exposure: f64,
+}
+
+impl ToneMap {
+    pub fn new(exposure: f64) -> Self {
+        // Non-negative finite floats are ordered as their bits; every
+        // negative one maps to 0. Infinities and NaN go to the formula.
+        let level = |bits: u32| tone_map(f32::from_bits(bits), exposure);
+        let least = std::array::from_fn(|i| {
+            let k = i as u8 + 1;
+            let (mut lo, mut hi) = (0_u32, f32::MAX.to_bits());
+            if level(hi) < k {
+                return f32::INFINITY;
+            }
+            // level(lo) < k <= level(hi) (level(0) is 0).
+            while hi - lo > 1 {
+                let mid = lo + (hi - lo) / 2;
+                if level(mid) >= k { hi = mid } else { lo = mid }
+            }
+            f32::from_bits(hi)
+        });
+        ToneMap { least, exposure }
+    }
+
+    /// The 8-bit level of a pixel's mean radiance, as [`tone_map`] gives it.
+    #[inline]
+    pub fn level(&self, linear: f32) -> u8 {
+        if !linear.is_finite() {
+            return tone_map(linear, self.exposure);
+        }
+        self.least.partition_point(|&t| t <= linear) as u8
+    }
+}
+
+/// `image` after the tone map, as 8-bit sRGB, row-major RGB.
+pub fn srgb8(image: &Image, exposure: f64) -> Vec<u8> {
+    let map = ToneMap::new(exposure);
+    image.pixels.iter().flat_map(|p| p.rgb.map(|c| map.level(c))).collect()
+}
+
 /// Writes `image` to `path` in the format its extension names; `exposure`
 /// applies to the 8-bit formats' tone map (the EXR stores radiance as is).
 pub fn write_image(path: &Path, image: &Image, exposure: f64) -> Result<()> {
@@ -57,7 +116,7 @@ fn temporary_path(path: &Path) -> PathBuf {
 }
 
 fn write_png(path: &Path, image: &Image, exposure: f64) -> Result<()> {
-    let bytes = image.to_srgb8(exposure);
+    let bytes = srgb8(image, exposure);
     image::save_buffer_with_format(
         path,
         &bytes,
@@ -72,7 +131,7 @@ fn write_png(path: &Path, image: &Image, exposure: f64) -> Result<()> {
 fn write_ppm(path: &Path, image: &Image, exposure: f64) -> Result<()> {
     let mut out = Vec::with_capacity(image.pixels.len() * 3 + 32);
     write!(out, "P6\n{} {}\n255\n", image.width, image.height).expect("writing to a Vec cannot fail");
-    out.extend_from_slice(&image.to_srgb8(exposure));
+    out.extend_from_slice(&srgb8(image, exposure));
     std::fs::write(path, out).map_err(|e| Error::io(path, &e))
 }
 
@@ -107,4 +166,38 @@ fn write_exr(path: &Path, image: &Image) -> Result<()> {
         .write()
         .to_file(path)
         .map_err(|e| Error::Io { file: path.display().to_string(), message: e.to_string() })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_table_gives_the_levels_of_the_formula() {
+        for exposure in [1.0, 2.0, 0.37, 10.0, 0.0, 1e-300] {
+            let table = ToneMap::new(exposure);
+            // Every float in [0, 4] at a stride, and each level's edges.
+            let mut probes: Vec<f32> = (0..=4.0_f32.to_bits()).step_by(997).map(f32::from_bits).collect();
+            for &t in table.least.iter().filter(|t| t.is_finite()) {
+                probes.extend([f32::from_bits(t.to_bits() - 1), t, f32::from_bits(t.to_bits() + 1)]);
+            }
+            probes.extend([-1.0, -0.0, f32::NAN, f32::INFINITY, f32::MAX, 1e-30]);
+            for x in probes {
+                assert_eq!(table.level(x), tone_map(x, exposure), "radiance {x:e} at exposure {exposure}");
+            }
+        }
+    }
+
+    #[test]
+    fn srgb_tone_map() {
+        assert_eq!(tone_map(0.0, 1.0), 0);
+        assert_eq!(tone_map(1.0, 1.0), 255);
+        assert_eq!(tone_map(7.0, 1.0), 255);
+        assert_eq!(tone_map(-1.0, 1.0), 0);
+        // Linear 0.5 encodes to 0.7354 → 188.
+        assert_eq!(tone_map(0.5, 1.0), 188);
+        assert_eq!(tone_map(0.25, 2.0), 188);
+        // The linear toe: 0.002 → 12.92·0.002·255 = 6.6 → 7.
+        assert_eq!(tone_map(0.002, 1.0), 7);
+    }
 }

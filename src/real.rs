@@ -79,7 +79,6 @@ pub trait Real:
     fn atan2(self, x: Self) -> Self;
     fn powf(self, e: Self) -> Self;
     fn ln(self) -> Self;
-    fn tan(self) -> Self;
 
     fn lt(self, other: Self) -> Self::Mask;
     fn le(self, other: Self) -> Self::Mask;
@@ -183,16 +182,100 @@ pub fn power<R: Real>(x: R, e: R) -> R {
 
 /// A [`Real`] that is one number: it can branch and convert to `f64`.
 ///
-/// The scalar march loops (the `baseline` engine) are written against this.
-pub trait Scalar: Real<Mask = bool> + PartialOrd {
+/// The closest-object cache of the `algorithmic` engine, which keeps
+/// per-ray state that lanes could not share, is written against this.
+pub trait Scalar: Real<Mask = bool> + Packet + PartialOrd {
     fn to_f64(self) -> f64;
     fn is_finite(self) -> bool;
-    /// The type's name as `--precision` spells it.
-    const NAME: &'static str;
 }
 
+/// A [`Real`] as the integrator sees it: `LANES` numbers side by side, one
+/// per ray, with access to each lane. The SIMD lanes of `simd::lanes` are
+/// packets of 4 to 16 rays; a scalar (`f64`, `f32`, the flop counter) is a
+/// packet of one, as Mitsuba's scalar variant is its vectorized code at
+/// width one. So the march, the shading and the sample loop are written
+/// once, for every engine.
+pub trait Packet: Real {
+    const LANES: usize;
+    /// Bytes of one lane (4 for f32, 8 for f64).
+    const LANE_BYTES: usize;
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
+    fn lane(self, i: usize) -> f64;
+    fn mask_lane(m: Self::Mask, i: usize) -> bool;
+    fn mask_from_fn(f: impl FnMut(usize) -> bool) -> Self::Mask;
+    /// Sum of all lanes.
+    fn sum(self) -> f64 {
+        (0..Self::LANES).map(|i| self.lane(i)).sum()
+    }
+    /// The smallest lane (+∞ for none smaller).
+    fn min_lane(self) -> f64;
+    /// The largest lane (−∞ for none larger).
+    fn max_lane(self) -> f64;
+    /// The lanes as f64, into the first `LANES` places of `out`.
+    fn store(self, out: &mut [f64]);
+    /// The first `LANES` places of `from`, rounded to the lane type.
+    fn load(from: &[f64]) -> Self;
+    /// The number of set lanes of `m`.
+    #[inline(always)]
+    fn count(m: Self::Mask) -> u64 {
+        (0..Self::LANES).filter(|&i| Self::mask_lane(m, i)).count() as u64
+    }
+}
+
+/// [`Packet`] for a one-lane number type that converts to and from `f64`
+/// (the plain floats here, the flop counter in `flops.rs`).
+macro_rules! one_lane_packet {
+    ($t:ty, $bytes:expr, $to:expr, $from:expr) => {
+        impl $crate::real::Packet for $t {
+            const LANES: usize = 1;
+            const LANE_BYTES: usize = $bytes;
+            #[inline(always)]
+            fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+                $from(f(0))
+            }
+            #[inline(always)]
+            fn lane(self, _i: usize) -> f64 {
+                $to(self)
+            }
+            #[inline(always)]
+            fn mask_lane(m: bool, _i: usize) -> bool {
+                m
+            }
+            #[inline(always)]
+            fn mask_from_fn(mut f: impl FnMut(usize) -> bool) -> bool {
+                f(0)
+            }
+            #[inline(always)]
+            fn sum(self) -> f64 {
+                $to(self)
+            }
+            #[inline(always)]
+            fn min_lane(self) -> f64 {
+                $to(self)
+            }
+            #[inline(always)]
+            fn max_lane(self) -> f64 {
+                $to(self)
+            }
+            #[inline(always)]
+            fn store(self, out: &mut [f64]) {
+                out[0] = $to(self);
+            }
+            #[inline(always)]
+            fn load(from: &[f64]) -> Self {
+                $from(from[0])
+            }
+            #[inline(always)]
+            fn count(m: bool) -> u64 {
+                m as u64
+            }
+        }
+    };
+}
+pub(crate) use one_lane_packet;
+
 macro_rules! impl_real_for_float {
-    ($t:ty, $name:literal) => {
+    ($t:ty) => {
         impl Real for $t {
             const UNIT_ROUNDOFF: f64 = <$t>::EPSILON as f64 / 2.0;
             type Mask = bool;
@@ -252,10 +335,6 @@ macro_rules! impl_real_for_float {
                 <$t>::ln(self)
             }
             #[inline(always)]
-            fn tan(self) -> Self {
-                <$t>::tan(self)
-            }
-            #[inline(always)]
             fn lt(self, other: Self) -> bool {
                 self < other
             }
@@ -286,13 +365,14 @@ macro_rules! impl_real_for_float {
             fn is_finite(self) -> bool {
                 <$t>::is_finite(self)
             }
-            const NAME: &'static str = $name;
         }
+
+        one_lane_packet!($t, std::mem::size_of::<$t>(), |x: $t| x as f64, |x: f64| x as $t);
     };
 }
 
-impl_real_for_float!(f64, "f64");
-impl_real_for_float!(f32, "f32");
+impl_real_for_float!(f64);
+impl_real_for_float!(f32);
 
 #[cfg(test)]
 mod tests {
@@ -324,6 +404,9 @@ mod tests {
         assert_eq!(generic_abs_diff(5.0_f32, 3.0), 2.0);
         assert_eq!(Real::min(2.0_f64, -1.0), -1.0);
         assert_eq!(Real::max(2.0_f64, -1.0), 2.0);
-        assert_eq!(1.5_f64.clamp(0.0, 1.0), 1.0);
+        // The trait's clamp, not the inherent `f64::clamp`.
+        assert_eq!(Real::clamp(1.5_f64, 0.0, 1.0), 1.0);
+        assert_eq!(Real::clamp(-0.5_f32, 0.0, 1.0), 0.0);
+        assert_eq!(Real::clamp(0.25_f64, 0.0, 1.0), 0.25);
     }
 }

@@ -2,53 +2,8 @@
 //! documented defaults, which command-line flags may override.
 
 use crate::rotation::RotationConvention;
+pub use crate::shading::{DEFAULT_SOFT_K, Falloff, Shadows};
 use crate::stepping::Stepping;
-
-/// How shadow rays are traced.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Shadows {
-    /// No shadow rays: every light reaches every surface facing it.
-    None,
-    /// A shadow ray that hits anything before the light blocks it fully.
-    Hard,
-    /// Íñigo Quílez's penumbra estimate min(1, k·d/t) along the shadow ray.
-    Soft { k: f64 },
-}
-
-/// The penumbra factor k of soft shadows when none is given.
-pub const DEFAULT_SOFT_K: f64 = 16.0;
-
-/// How a point light's emission falls off with the distance r to it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Falloff {
-    /// Irradiance = emission.
-    None,
-    /// Irradiance = emission / r.
-    Linear,
-    /// Irradiance = emission / (4π r²): a point source of power `emission`.
-    Quadratic,
-}
-
-impl Falloff {
-    pub const NAMES: [&'static str; 3] = ["none", "linear", "quadratic"];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Falloff::None => "none",
-            Falloff::Linear => "linear",
-            Falloff::Quadratic => "quadratic",
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<Self> {
-        match name {
-            "none" => Some(Falloff::None),
-            "linear" => Some(Falloff::Linear),
-            "quadratic" => Some(Falloff::Quadratic),
-            _ => None,
-        }
-    }
-}
 
 /// Everything that decides the image besides the scene's geometry, camera,
 /// lights and materials. See `docs/scene-format.md` for each field.
@@ -115,13 +70,6 @@ pub mod limits {
     /// Bytes the image buffers of one pixel take: the film's pixel, so that
     /// a new layer is counted.
     pub const BYTES_PER_PIXEL: u64 = std::mem::size_of::<crate::film::Pixel>() as u64;
-}
-
-impl Settings {
-    /// Total samples per pixel.
-    pub fn samples_per_pixel(&self) -> u32 {
-        self.spp * self.spp
-    }
 }
 
 /// Checks a resolution before anything is allocated for it: each side in

@@ -14,8 +14,9 @@ pub struct Counters {
     pub reflection_rays: u64,
     /// March steps of all rays.
     pub steps: u64,
-    /// Lanes of the packet steps of a packet engine (a packet step of L lanes
-    /// counts L, active or not); 0 for the scalar engines. `steps` over this
+    /// Lanes of the packet steps (a packet step of L lanes counts L, active
+    /// or not; the scalar engines' packets have one lane, so for them this
+    /// equals `steps`). `steps` over this
     /// is the lanes' occupancy: what packet divergence costs.
     pub lane_slots: u64,
     /// Evaluations of one object's SDF (a step over k objects counts k; a

@@ -10,9 +10,8 @@
 //! `docs/precision.md` can be measured on its own.
 
 use crate::real::Real;
-use crate::scene::Scene;
 use crate::sdf::Shape;
-use crate::settings::Shadows;
+use crate::shading::Shadows;
 use crate::vector::Vec3;
 
 /// The step rule of a march. The named presets ([`Stepping::PRESETS`]) are
@@ -98,17 +97,14 @@ impl Stepping {
         Ok(())
     }
 
-    /// The rule the marches of `scene` use. Over-relaxation relies on the
-    /// scene distance being a 1-Lipschitz bound, and the Mandelbulb's
-    /// estimator is not one: relaxed, `scenes/mandelbulb.json` (64x36, f64)
-    /// moved 2.5% of its values by more than 1/255, as the march stopped at
-    /// other points of the fractal. Scenes with one step plain (ω = 1).
-    pub fn for_scene(self, scene: &Scene) -> Stepping {
-        if scene.objects.iter().any(|o| matches!(o.shape, Shape::Mandelbulb(_))) {
-            Stepping { relaxation: 1.0, ..self }
-        } else {
-            self
-        }
+    /// The rule the marches of a scene of `shapes` use. Over-relaxation
+    /// relies on the scene distance being a 1-Lipschitz bound
+    /// ([`Shape::is_lipschitz`]), and the Mandelbulb's estimator is not
+    /// one: relaxed, `scenes/mandelbulb.json` (64x36, f64) moved 2.5% of its
+    /// values by more than 1/255, as the march stopped at other points of
+    /// the fractal. Scenes with such a shape step plain (ω = 1).
+    pub fn for_shapes<'s>(self, mut shapes: impl Iterator<Item = &'s Shape>) -> Stepping {
+        if shapes.any(|s| !s.is_lipschitz()) { Stepping { relaxation: 1.0, ..self } } else { self }
     }
 
     /// The rule of shadow rays. A soft shadow's penumbra is the least

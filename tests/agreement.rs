@@ -39,7 +39,7 @@ fn culled_pairs(culling: Culling) -> impl Iterator<Item = (String, Precision, Im
 /// Shares of channel values within 1/255 and 8/255, and the share of
 /// pixels whose centre ray hit another object (edges).
 fn compare(a: &Image, b: &Image) -> (f64, f64, f64) {
-    let (x, y) = (a.to_srgb8(1.0), b.to_srgb8(1.0));
+    let (x, y) = (sphere::output::srgb8(a, 1.0), sphere::output::srgb8(b, 1.0));
     let n = x.len() as f64;
     let within = |tol: i32| x.iter().zip(&y).filter(|(p, q)| (**p as i32 - **q as i32).abs() <= tol).count() as f64 / n;
     let edges = a.pixels.iter().zip(&b.pixels).filter(|(p, q)| p.object_id != q.object_id).count() as f64;
@@ -72,6 +72,60 @@ fn engines_agree_with_the_baseline() {
                 };
                 if !ok {
                     failures.push(format!("{name} {} {}: {w1:.4} / {w8:.4}", e.name(), precision.name()));
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "engines disagree with the baseline: {failures:#?}");
+}
+
+/// The bits of every layer of a pixel (so that −0 and NaN compare as the
+/// files store them).
+fn bits(p: &sphere::Pixel) -> [u32; 10] {
+    let [r, g, b] = p.rgb.map(f32::to_bits);
+    let [x, y, z] = p.normal.map(f32::to_bits);
+    [r, g, b, x, y, z, p.depth.to_bits(), p.object_id.to_bits(), p.steps.to_bits(), p.stalls.to_bits()]
+}
+
+/// One integrator: every engine, with culling off and exact, renders the
+/// baseline's image to the last bit (colour, depth, normal, id, steps,
+/// stalls) in each precision, on every scene, at one sample per pixel and
+/// at 2×2 (the extra centre ray of even spp), and counts the same rays and
+/// steps; the `simd` engine without culling also counts the same SDF
+/// evaluations (the closest-object cache of `algorithmic` and exact culling
+/// exist to evaluate fewer).
+#[test]
+fn engines_render_the_baselines_image_to_the_bit() {
+    let mut failures = Vec::new();
+    for (name, scene) in scenes() {
+        for spp in [1, 2] {
+            let settings = Settings { width: 61, height: 34, spp, ..scene.settings.clone() };
+            for precision in [Precision::F64, Precision::F32] {
+                let run = |engine: &str, culling| {
+                    let options =
+                        RenderOptions { engine: engine.into(), precision, threads: None, culling, specialize: true };
+                    render(&scene, &settings, &options, &|_| {}).unwrap()
+                };
+                let base = run("baseline", Culling::Off);
+                for (engine, culling) in
+                    [("algorithmic", Culling::Off), ("simd", Culling::Off), ("simd", Culling::Exact)]
+                {
+                    let what = format!("{name} spp {spp} {} {engine} culling {}", precision.name(), culling.name());
+                    let r = run(engine, culling);
+                    let differ =
+                        base.image.pixels.iter().zip(&r.image.pixels).filter(|(p, q)| bits(p) != bits(q)).count();
+                    let (b, c) = (&base.stats.counters, &r.stats.counters);
+                    if differ > 0 {
+                        failures.push(format!("{what}: {differ} pixels differ"));
+                    }
+                    if (c.primary_rays, c.shadow_rays, c.reflection_rays, c.steps)
+                        != (b.primary_rays, b.shadow_rays, b.reflection_rays, b.steps)
+                    {
+                        failures.push(format!("{what}: rays or steps differ: {c:?} against {b:?}"));
+                    }
+                    if engine == "simd" && culling == Culling::Off && c.sdf_evals != b.sdf_evals {
+                        failures.push(format!("{what}: {} SDF evaluations against {}", c.sdf_evals, b.sdf_evals));
+                    }
                 }
             }
         }

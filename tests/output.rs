@@ -52,7 +52,7 @@ fn exr_png_and_ppm_hold_the_render() {
     let png_path = dir.path().join("t.png");
     output::write_image(&png_path, &image, 1.5).unwrap();
     let png = image::open(&png_path).unwrap().to_rgb8();
-    assert_eq!(png.as_raw(), &image.to_srgb8(1.5));
+    assert_eq!(png.as_raw(), &sphere::output::srgb8(&image, 1.5));
 
     let ppm_path = dir.path().join("t.ppm");
     output::write_image(&ppm_path, &image, 1.5).unwrap();

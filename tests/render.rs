@@ -155,8 +155,12 @@ fn threads_and_precisions_agree() {
     let one = with(1, sphere::Precision::F64);
     assert_eq!(one, with(2, sphere::Precision::F64), "thread count changed the image");
     let f32 = with(2, sphere::Precision::F32);
-    let worst =
-        one.to_srgb8(1.0).iter().zip(f32.to_srgb8(1.0)).map(|(a, b)| (*a as i32 - b as i32).abs()).max().unwrap();
+    let worst = sphere::output::srgb8(&one, 1.0)
+        .iter()
+        .zip(sphere::output::srgb8(&f32, 1.0))
+        .map(|(a, b)| (*a as i32 - b as i32).abs())
+        .max()
+        .unwrap();
     assert!(worst <= 2, "f32 differs from f64 by {worst}/255");
 }
 

@@ -92,7 +92,7 @@ fn mean(values: impl Iterator<Item = [u8; 3]>) -> [u8; 3] {
 }
 
 fn summarize(scene: &Scene, image: &Image, exposure: f64) -> Summary {
-    let srgb = image.to_srgb8(exposure);
+    let srgb = sphere::output::srgb8(image, exposure);
     let rgb_at = |i: usize| [srgb[3 * i], srgb[3 * i + 1], srgb[3 * i + 2]];
     let objects = (0..scene.objects.len())
         .filter_map(|id| {

@@ -24,7 +24,7 @@ KERNEL = re.compile(r"^sphere::simd::isa::(with_avx512|with_avx2|avx512_|avx2_)"
 # Calls into the crate's own code: a function of `sphere::` or a method of one of its types.
 OWN = re.compile(r"^<?sphere::")
 # Once per thread, on the way in: the thread-local candidate lists.
-ALLOWED = ("<sphere::engine::simd::Candidates as core::default::Default>::default",)
+ALLOWED = ("<sphere::engine::simd::candidates::Candidates as core::default::Default>::default",)
 
 
 def calls(binary: str) -> Counter:

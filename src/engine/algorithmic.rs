@@ -11,10 +11,10 @@
 //! estimator is not 1-Lipschitz: the cache is not used while one is among
 //! the other objects.
 
-use super::{Engine, Job, Precision, render_rows};
+use super::{Engine, Job, Precision, render_by_bands};
 use crate::film::Image;
 use crate::instance::Instance;
-use crate::integrator::{SceneSdf, Tracer};
+use crate::integrator::{Integrator, Rays, SceneDistance};
 use crate::real::Scalar;
 use crate::sdf::Shape;
 use crate::stats::Counters;
@@ -39,10 +39,13 @@ impl Engine for Algorithmic {
     }
 }
 
+/// The one integrator on packets of one ray (the cache is per ray), row by
+/// row.
 fn render_in<R: Scalar>(job: &Job) -> (Image, Counters) {
     let scene = CachedScene::<R>::new(job);
-    let tracer = Tracer::new(job.scene, job.settings, &scene);
-    render_rows(job, |x, y, c| tracer.pixel(x, y, c))
+    let integrator = Integrator::new(job.scene, job.settings, job.specialize, scene);
+    let width = job.settings.width as usize;
+    render_by_bands(job, 1, |y0, out| integrator.band::<R>(y0, width, out))
 }
 
 /// What a ray remembers from its last full evaluation.
@@ -76,24 +79,18 @@ impl<R: Scalar> CachedScene<R> {
     pub(crate) fn new(job: &Job) -> Self {
         let conv = job.settings.rotation_convention;
         let objects = job.scene.objects.iter().map(|o| Instance::skipping_identity(o.shape.clone(), o, conv)).collect();
-        let non_lipschitz = job
-            .scene
-            .objects
-            .iter()
-            .enumerate()
-            .filter(|(_, o)| matches!(o.shape, Shape::Mandelbulb(_)))
-            .map(|(i, _)| i)
-            .collect();
+        let non_lipschitz =
+            job.scene.objects.iter().enumerate().filter(|(_, o)| !o.shape.is_lipschitz()).map(|(i, _)| i).collect();
         let mut scene = CachedScene { objects, non_lipschitz, at_camera: Cache::empty() };
         let mut cache = Cache::empty();
-        scene.full(&mut cache, Vec3::of(job.scene.camera.position), R::of(0.0), &mut Counters::default());
+        scene.full(&mut cache, Vec3::of(job.scene.camera.position), R::of(0.0));
         scene.at_camera = cache;
         scene
     }
 
     /// Evaluates every object; refreshes the cache.
     #[inline]
-    fn full(&self, cache: &mut Cache<R>, p: Vec3<R>, t: R, c: &mut Counters) -> (R, usize) {
+    fn full(&self, cache: &mut Cache<R>, p: Vec3<R>, t: R) -> (R, usize) {
         let inf = R::of(f64::INFINITY);
         let (mut first, mut second, mut closest) = (inf, inf, usize::MAX);
         for (i, o) in self.objects.iter().enumerate() {
@@ -106,7 +103,6 @@ impl<R: Scalar> CachedScene<R> {
                 second = d;
             }
         }
-        c.sdf_evals += self.objects.len() as u64;
         // The bound `second − |t − t_full|` on the other objects needs their
         // SDFs to be 1-Lipschitz; a Mandelbulb's estimate can fall faster
         // (found by tests/properties.rs: a box's distance returned where the
@@ -117,25 +113,41 @@ impl<R: Scalar> CachedScene<R> {
     }
 }
 
-impl<R: Scalar> SceneSdf<R> for CachedScene<R> {
-    type Cursor = Cache<R>;
+impl<R: Scalar> SceneDistance<R> for CachedScene<R> {
+    type Scratch = Cache<R>;
 
-    fn start(&self, from_camera: bool) -> Cache<R> {
-        if from_camera { self.at_camera } else { Cache::empty() }
+    fn scratch(&self) -> Cache<R> {
+        Cache::empty()
+    }
+
+    fn begin(&self, _rays: &Rays<R>, from_camera: bool, _reach: f64, cache: &mut Cache<R>) {
+        *cache = if from_camera { self.at_camera } else { Cache::empty() };
     }
 
     #[inline]
-    fn nearest(&self, cache: &mut Cache<R>, p: Vec3<R>, t: R, c: &mut Counters) -> (R, usize) {
+    fn nearest(
+        &self,
+        p: Vec3<R>,
+        _dir: Vec3<R>,
+        t: R,
+        _active: bool,
+        _leaving: R,
+        cache: &mut Cache<R>,
+    ) -> (R, R, u32) {
+        let all = self.objects.len() as u32;
+        let id = |i: usize| if i == usize::MAX { R::of(-1.0) } else { R::of(i as f64) };
         if cache.valid {
             let d = self.objects[cache.closest].distance(p);
-            c.sdf_evals += 1;
             // Every other object is at least second − |t − t_full| away
             // (t falls back after an over-relaxed step that overshot).
             if d < cache.second - (t - cache.t_full).abs() {
-                return (d, cache.closest);
+                return (d, id(cache.closest), 1);
             }
+            let (d, closest) = self.full(cache, p, t);
+            return (d, id(closest), 1 + all);
         }
-        self.full(cache, p, t, c)
+        let (d, closest) = self.full(cache, p, t);
+        (d, id(closest), all)
     }
 
     fn object(&self, id: usize, p: Vec3<R>) -> R {

@@ -105,8 +105,8 @@ pub struct Job<'a> {
     pub precision: Precision,
     /// How engines that can skip objects do so (see [`Culling`]).
     pub culling: Culling,
-    /// Whether the `simd` engine leaves out what the scene does not need
-    /// (see [`RenderOptions::specialize`]).
+    /// Whether to leave out what contributes nothing (see
+    /// [`RenderOptions::specialize`]).
     pub specialize: bool,
     /// Called with the number of rows finished so far (from any thread).
     pub progress: &'a (dyn Fn(u32) + Sync),
@@ -125,6 +125,10 @@ pub trait Engine: Sync {
     /// Renders on the current rayon thread pool.
     fn render(&self, job: &Job) -> (Image, Counters);
 }
+
+/// The engine renders use unless told otherwise, in the library and on the
+/// command line: the fastest.
+pub const DEFAULT_ENGINE: &str = "simd";
 
 /// Every engine, in roadmap order.
 pub fn engines() -> &'static [&'static dyn Engine] {
@@ -149,19 +153,20 @@ pub struct RenderOptions {
     pub threads: Option<usize>,
     /// How engines that cull skip objects.
     pub culling: Culling,
-    /// Whether the `simd` engine leaves out, decided once per scene, what
-    /// contributes nothing: the rotation of objects whose rotation is the
-    /// identity, shadow rays toward lights behind the surface, reflection
+    /// Whether to leave out, decided once per scene, what contributes
+    /// nothing: shadow rays toward lights behind the surface, reflection
     /// rays from surfaces that do not reflect, the specular term when the
-    /// specular coefficient is 0. Off does all of it and renders the same
-    /// image (`tests/agreement.rs`); `sphere info` lists what applies.
+    /// specular coefficient is 0 (every engine: the one integrator does
+    /// it), and in the `simd` engine the rotation of objects whose rotation
+    /// is the identity. Off does all of it and renders the same image
+    /// (`tests/agreement.rs`); `sphere info` lists what applies.
     pub specialize: bool,
 }
 
 impl Default for RenderOptions {
     fn default() -> Self {
         RenderOptions {
-            engine: "baseline".to_string(),
+            engine: DEFAULT_ENGINE.to_string(),
             precision: Precision::F64,
             threads: None,
             culling: Culling::DEFAULT,
@@ -207,16 +212,6 @@ pub fn render(
     Ok(Render { image, stats })
 }
 
-/// Renders row by row on the current thread pool, one row per task so that
-/// idle threads steal rows (row costs differ by orders of magnitude).
-/// `row(y, pixels)` fills one row and returns the work it did.
-pub(crate) fn render_by_rows<F>(job: &Job, row: F) -> (Image, Counters)
-where
-    F: Fn(u32, &mut [Pixel]) -> Counters + Sync,
-{
-    render_by_bands(job, 1, row)
-}
-
 /// Renders bands of `band` rows (the last one may be lower), one band per
 /// task: for packet engines whose packets are tiles several rows high.
 /// `fill(y0, pixels)` fills the rows from `y0` on (`pixels.len() / width`
@@ -248,18 +243,4 @@ where
             a
         });
     (image, counters)
-}
-
-/// [`render_by_rows`] for engines that compute one pixel at a time.
-pub(crate) fn render_rows<F>(job: &Job, pixel: F) -> (Image, Counters)
-where
-    F: Fn(u32, u32, &mut Counters) -> Pixel + Sync,
-{
-    render_by_rows(job, |y, pixels| {
-        let mut c = Counters::default();
-        for (x, out) in pixels.iter_mut().enumerate() {
-            *out = pixel(x as u32, y, &mut c);
-        }
-        c
-    })
 }

@@ -21,7 +21,7 @@ pub use cone::Cone;
 pub use cuboid::Cuboid;
 pub use mandelbulb::Mandelbulb;
 pub use octahedron::Octahedron;
-pub use plane::Plane;
+pub use plane::{HalfSpace, Plane};
 pub use sphere::Sphere;
 pub use torus::Torus;
 
@@ -45,6 +45,12 @@ pub trait Sdf {
     /// 0 in the others), that axis: its distance is then one coordinate
     /// less the displacement (see [`AxisPlane`]).
     fn axis_plane(&self) -> Option<AxisPlane> {
+        None
+    }
+
+    /// For a plane, the half-space on its positive side (local frame): its
+    /// distance is the height above it.
+    fn half_space(&self) -> Option<HalfSpace> {
         None
     }
 }
@@ -95,6 +101,38 @@ impl Shape {
         }
     }
 
+    /// Whether the SDF changes no faster than the point moves,
+    /// |d(p) − d(q)| ≤ |p − q|: true of every exact distance, false of the
+    /// Mandelbulb's estimator, which can fall faster (found by
+    /// tests/properties.rs). What relies on it: the closest-object cache
+    /// (the bound on the other objects), over-relaxed steps (the overlap
+    /// test of unbounding spheres), and exact culling's lines in t below a
+    /// distance. Where a scene has a shape without it, those step aside.
+    pub fn is_lipschitz(&self) -> bool {
+        !matches!(self, Shape::Mandelbulb(_))
+    }
+
+    /// Whether the shape is convex: it lies on one side of the plane
+    /// tangent to it at any point of its surface, so a ray that leaves the
+    /// surface outward never meets it again (culling leaves it out of such
+    /// a ray's distances). The torus, the box frame and the Mandelbulb are
+    /// not.
+    pub fn is_convex(&self) -> bool {
+        matches!(self, Shape::Sphere(_) | Shape::Plane(_) | Shape::Box(_) | Shape::Cone(_) | Shape::Octahedron(_))
+    }
+
+    /// Radius of a ball around the local origin outside of which the SDF
+    /// is at least the distance to that ball (what culling needs of a
+    /// bound), or `None` for the unbounded plane. For the exact shapes it is
+    /// [`Shape::bounding_radius`]; the Mandelbulb's estimator returns the
+    /// distance to its ball only beyond [`Mandelbulb::BOUND_MARGIN`] more.
+    pub fn distance_bound(&self) -> Option<f64> {
+        match self {
+            Shape::Mandelbulb(m) => Some(m.bound_radius() + Mandelbulb::BOUND_MARGIN),
+            _ => self.bounding_radius(),
+        }
+    }
+
     /// Radius of a sphere around the local origin that holds the whole shape,
     /// or `None` for the unbounded plane.
     pub fn bounding_radius(&self) -> Option<f64> {
@@ -136,6 +174,13 @@ impl Sdf for Shape {
     fn axis_plane(&self) -> Option<AxisPlane> {
         match self {
             Shape::Plane(s) => s.axis_plane(),
+            _ => None,
+        }
+    }
+
+    fn half_space(&self) -> Option<HalfSpace> {
+        match self {
+            Shape::Plane(s) => s.half_space(),
             _ => None,
         }
     }

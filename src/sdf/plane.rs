@@ -10,10 +10,29 @@ pub struct Plane {
     pub displacement: f64,
 }
 
+/// The half-space `normal · p ≥ offset` (`normal` of unit length): a
+/// plane's positive side, in the frame its normal and offset are given in.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HalfSpace {
+    pub normal: glam::DVec3,
+    pub offset: f64,
+}
+
+impl HalfSpace {
+    /// `normal · p − (offset + lift)`: the height of `p` above the plane
+    /// raised by `lift` (its signed distance for `lift` 0), in the number
+    /// type of `p`. The one place this difference is written: the plane's
+    /// SDF, bounds, culling margins and the plane tree all use it.
+    #[inline(always)]
+    pub fn height<R: Real>(&self, p: Vec3<R>, lift: f64) -> R {
+        p.dot(Vec3::of(self.normal)) - R::of(self.offset + lift)
+    }
+}
+
 impl Sdf for Plane {
     #[inline(always)]
     fn distance<R: Real>(&self, p: Vec3<R>) -> R {
-        p.dot(Vec3::of(self.normal)) - R::of(self.displacement)
+        HalfSpace { normal: self.normal, offset: self.displacement }.height(p, 0.0)
     }
 
     fn constant_gradient(&self) -> Option<glam::DVec3> {
@@ -25,6 +44,10 @@ impl Sdf for Plane {
         let axis = n.iter().position(|c| c.abs() == 1.0)?;
         let others_zero = n.iter().enumerate().all(|(i, &c)| i == axis || c == 0.0);
         others_zero.then_some(AxisPlane { axis, negative: n[axis] < 0.0, displacement: self.displacement })
+    }
+
+    fn half_space(&self) -> Option<HalfSpace> {
+        Some(HalfSpace { normal: self.normal, offset: self.displacement })
     }
 }
 

@@ -1,4 +1,4 @@
-//! The one place with `unsafe`: choosing AVX-512, AVX2+FMA or portable code
+//! The one place with `unsafe` (the crate denies it everywhere else): choosing AVX-512, AVX2+FMA or portable code
 //! at run time and calling into functions compiled for it.
 //!
 //! A packet kernel is written once, generic over its lane type and marked
@@ -9,8 +9,11 @@
 //! made by [`Isa::detect`] and [`Isa::by_name`], which check the CPU first,
 //! and that is what makes the safe wrappers sound.
 
-use super::lanes::{Lanes, Packet};
+#![allow(unsafe_code)]
+
+use super::lanes::Lanes;
 use crate::film::Pixel;
+use crate::real::Packet;
 use crate::stats::Counters;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -24,19 +27,6 @@ enum Kind {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Isa(Kind);
 
-/// Packets of f64 hold this many native vectors. Two (16 lanes, 4×4 tiles)
-/// were meant to hide the latency of the step-to-step dependency of the
-/// march; since steps stop at the first bound they cannot reach, a step
-/// also carries per-packet work (lane reductions, a branch per object), and
-/// one vector (8 lanes, 4×2 tiles) measured 1.18× faster on bench96
-/// (1000×500, 2 threads, median of 8 interleaved pairs).
-pub const F64_INTERLEAVE: usize = 1;
-
-/// Packets of f32 hold this many native vectors: one. LLVM does not
-/// vectorise the arrays of 32 f32 lanes that two would need (it built them
-/// element by element; bench96 ran slower in f32 than in f64).
-pub const F32_INTERLEAVE: usize = 1;
-
 /// Lanes of a packet of `lane_bytes`-byte numbers (4: f32, 8: f64) on `kind`.
 const fn packet_lanes(kind: Kind, lane_bytes: usize) -> usize {
     let vector_bytes = match kind {
@@ -44,8 +34,10 @@ const fn packet_lanes(kind: Kind, lane_bytes: usize) -> usize {
         Kind::Avx2 => 32,
         Kind::Portable => 16,
     };
-    let interleave = if lane_bytes == 4 { F32_INTERLEAVE } else { F64_INTERLEAVE };
-    vector_bytes / lane_bytes * interleave
+    // One native vector per packet, in both precisions: docs/engines.md
+    // says why two (to hide the latency of the step-to-step dependency)
+    // measured slower.
+    vector_bytes / lane_bytes
 }
 
 impl Isa {
@@ -163,56 +155,73 @@ pub const fn tile_shape(lanes: usize) -> (usize, usize) {
 
 /// A packet kernel: renders a band of image rows, `width` pixels wide,
 /// with lanes of type `L`, in tiles of [`tile_shape`]`(L::LANES)`.
-pub trait BandKernel: Sync {
-    fn band<L: Packet>(&self, y0: u32, width: usize, out: &mut [Pixel]) -> Counters;
+pub trait BandKernel<L: Packet>: Sync {
+    fn band(&self, y0: u32, width: usize, out: &mut [Pixel]) -> Counters;
 }
+
+/// The packet types of single-precision kernels, one per instruction set.
+type Avx512F32 = Lanes<f32, { packet_lanes(Kind::Avx512, 4) }>;
+type Avx2F32 = Lanes<f32, { packet_lanes(Kind::Avx2, 4) }>;
+type PortableF32 = Lanes<f32, { packet_lanes(Kind::Portable, 4) }>;
+/// The packet types of double-precision kernels.
+type Avx512F64 = Lanes<f64, { packet_lanes(Kind::Avx512, 8) }>;
+type Avx2F64 = Lanes<f64, { packet_lanes(Kind::Avx2, 8) }>;
+type PortableF64 = Lanes<f64, { packet_lanes(Kind::Portable, 8) }>;
+
+/// A kernel for every single-precision packet type.
+pub trait KernelsF32: BandKernel<Avx512F32> + BandKernel<Avx2F32> + BandKernel<PortableF32> {}
+impl<K: BandKernel<Avx512F32> + BandKernel<Avx2F32> + BandKernel<PortableF32>> KernelsF32 for K {}
+
+/// A kernel for every double-precision packet type.
+pub trait KernelsF64: BandKernel<Avx512F64> + BandKernel<Avx2F64> + BandKernel<PortableF64> {}
+impl<K: BandKernel<Avx512F64> + BandKernel<Avx2F64> + BandKernel<PortableF64>> KernelsF64 for K {}
 
 /// Runs `kernel` on the band from row `y0` in single precision with the
 /// lanes of `isa`.
-pub fn band_f32<K: BandKernel>(isa: Isa, kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
+pub fn band_f32<K: KernelsF32>(isa: Isa, kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
     match isa.0 {
         // SAFETY: an Isa of this kind exists only if the CPU has the features.
         #[cfg(target_arch = "x86_64")]
         Kind::Avx512 => unsafe { avx512_f32(kernel, y0, width, out) },
         #[cfg(target_arch = "x86_64")]
         Kind::Avx2 => unsafe { avx2_f32(kernel, y0, width, out) },
-        _ => kernel.band::<Lanes<f32, { packet_lanes(Kind::Portable, 4) }>>(y0, width, out),
+        _ => BandKernel::<PortableF32>::band(kernel, y0, width, out),
     }
 }
 
 /// Runs `kernel` on the band from row `y0` in double precision with the
 /// lanes of `isa`.
-pub fn band_f64<K: BandKernel>(isa: Isa, kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
+pub fn band_f64<K: KernelsF64>(isa: Isa, kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
     match isa.0 {
         // SAFETY: as in band_f32.
         #[cfg(target_arch = "x86_64")]
         Kind::Avx512 => unsafe { avx512_f64(kernel, y0, width, out) },
         #[cfg(target_arch = "x86_64")]
         Kind::Avx2 => unsafe { avx2_f64(kernel, y0, width, out) },
-        _ => kernel.band::<Lanes<f64, { packet_lanes(Kind::Portable, 8) }>>(y0, width, out),
+        _ => BandKernel::<PortableF64>::band(kernel, y0, width, out),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
-unsafe fn avx512_f32<K: BandKernel>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
-    kernel.band::<Lanes<f32, { packet_lanes(Kind::Avx512, 4) }>>(y0, width, out)
+unsafe fn avx512_f32<K: KernelsF32>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
+    BandKernel::<Avx512F32>::band(kernel, y0, width, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
-unsafe fn avx512_f64<K: BandKernel>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
-    kernel.band::<Lanes<f64, { packet_lanes(Kind::Avx512, 8) }>>(y0, width, out)
+unsafe fn avx512_f64<K: KernelsF64>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
+    BandKernel::<Avx512F64>::band(kernel, y0, width, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn avx2_f32<K: BandKernel>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
-    kernel.band::<Lanes<f32, { packet_lanes(Kind::Avx2, 4) }>>(y0, width, out)
+unsafe fn avx2_f32<K: KernelsF32>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
+    BandKernel::<Avx2F32>::band(kernel, y0, width, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn avx2_f64<K: BandKernel>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
-    kernel.band::<Lanes<f64, { packet_lanes(Kind::Avx2, 8) }>>(y0, width, out)
+unsafe fn avx2_f64<K: KernelsF64>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
+    BandKernel::<Avx2F64>::band(kernel, y0, width, out)
 }

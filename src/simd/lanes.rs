@@ -10,7 +10,7 @@
 //! fused multiply-add), so a lane computes bit for bit what `f32`/`f64`
 //! compute: packet engines can agree exactly with the scalar ones.
 
-use crate::real::{Constant, Mask, Native, Real};
+use crate::real::{Constant, Mask, Native, Packet, Real};
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
 
 /// N lanes of `T` (`f32` or `f64`).
@@ -50,29 +50,6 @@ fn flop(lanes: usize, cost: u64) {
     crate::flops::add(lanes as u64 * cost);
     #[cfg(not(feature = "flops"))]
     let _ = (lanes, cost);
-}
-
-/// What the packet engines need beyond [`Real`]: per-lane access.
-pub trait Packet: Real {
-    const LANES: usize;
-    /// Bytes of one lane (4 for f32, 8 for f64).
-    const LANE_BYTES: usize;
-    fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
-    fn lane(self, i: usize) -> f64;
-    fn mask_lane(m: Self::Mask, i: usize) -> bool;
-    fn mask_from_fn(f: impl FnMut(usize) -> bool) -> Self::Mask;
-    /// Sum of all lanes.
-    fn sum(self) -> f64 {
-        (0..Self::LANES).map(|i| self.lane(i)).sum()
-    }
-    /// The smallest lane (+∞ for none smaller).
-    fn min_lane(self) -> f64;
-    /// The largest lane (−∞ for none larger).
-    fn max_lane(self) -> f64;
-    /// The lanes as f64, into the first `LANES` places of `out`.
-    fn store(self, out: &mut [f64]);
-    /// The first `LANES` places of `from`, rounded to the lane type.
-    fn load(from: &[f64]) -> Self;
 }
 
 macro_rules! lanes_impl {
@@ -204,11 +181,6 @@ macro_rules! lanes_impl {
             fn ln(self) -> Self {
                 flop(N, crate::flops::TRANSCENDENTAL);
                 self.map(<$t>::ln)
-            }
-            #[inline(always)]
-            fn tan(self) -> Self {
-                flop(N, crate::flops::TRANSCENDENTAL);
-                self.map(<$t>::tan)
             }
             #[inline(always)]
             fn lt(self, o: Self) -> Self::Mask {

@@ -4,5 +4,6 @@
 pub mod isa;
 pub mod lanes;
 
+pub use crate::real::Packet;
 pub use isa::Isa;
-pub use lanes::{LaneMask, Lanes, Packet};
+pub use lanes::{LaneMask, Lanes};

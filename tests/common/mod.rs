@@ -34,7 +34,7 @@ pub fn scenes() -> Vec<(String, Scene)> {
 
 /// Share of 8-bit channel values within `tol`/255 over the whole image.
 pub fn within(a: &Image, b: &Image, exposure: f64, tol: i32) -> f64 {
-    let (x, y) = (a.to_srgb8(exposure), b.to_srgb8(exposure));
+    let (x, y) = (sphere::output::srgb8(a, exposure), sphere::output::srgb8(b, exposure));
     x.iter().zip(&y).filter(|(p, q)| (**p as i32 - **q as i32).abs() <= tol).count() as f64 / x.len() as f64
 }
 
@@ -115,7 +115,7 @@ impl Agreement {
 /// Compares 8-bit channel values of `a` and `b` within `tol`/255 on pixels
 /// whose centre ray hit the same object in both.
 pub fn agreement(a: &Image, b: &Image, exposure: f64, tol: i32) -> Agreement {
-    let (x, y) = (a.to_srgb8(exposure), b.to_srgb8(exposure));
+    let (x, y) = (sphere::output::srgb8(a, exposure), sphere::output::srgb8(b, exposure));
     let mut r = Agreement { pixels: 0, channels: 0, off: 0 };
     for (i, (p, q)) in a.pixels.iter().zip(&b.pixels).enumerate() {
         if p.object_id >= 0.0 && p.object_id == q.object_id {

@@ -1,0 +1,196 @@
+//! Bounded culling (`--culling bounded`, the default): a step evaluates the
+//! packet's candidates nearest entry first and stops at the first one no
+//! lane's step can reach, and leaves out those its rays have left. Steps
+//! are then bounded by what they can meet rather than by the distance to
+//! everything: longer (never into an object), so marches take fewer.
+
+use super::candidates::{CANDIDATES, Candidate, Candidates, NO_ENTRIES};
+use super::{Nearest, Prepared};
+use crate::integrator::{Rays, SceneDistance};
+use crate::real::{Mask, Packet};
+use crate::settings::{Settings, Shadows};
+use crate::vector::Vec3;
+
+/// The bounded-culling strategy over a prepared scene.
+pub(crate) struct Bounded<'p> {
+    scene: &'p Prepared,
+    /// Whether steps skip the objects they cannot reach: not with soft
+    /// shadows (see [`SceneDistance::nearest`] below), where only the
+    /// candidates are culled.
+    steps: bool,
+}
+
+impl<'p> Bounded<'p> {
+    pub(crate) fn new(scene: &'p Prepared, settings: &Settings) -> Self {
+        Bounded { scene, steps: !matches!(settings.shadows, Shadows::Soft { .. }) }
+    }
+
+    /// Per lane, how far a ray of `rays` can march: to its `t_max`, or to
+    /// where it first meets one of the [walls](crate::planes::walls) it
+    /// starts above and heads toward, whichever is nearer. A ray cannot
+    /// cross such a plane (the scene's distance is at most the plane's, and
+    /// so is every step: a step of the relaxed rule can be ω times that,
+    /// which ω·t bounds); the objects beyond are then not candidates.
+    /// Rounding is covered by the slack added to each height (as to every
+    /// bound, [`cull_margin`]) and a relative margin of 10⁻³ on t. (A ray
+    /// that starts below a wall does not move: the wall's distance there is
+    /// negative.)
+    #[inline(always)]
+    pub(super) fn walled<L: Packet>(&self, rays: &Rays<L>) -> L {
+        let scene = self.scene;
+        if scene.walls.is_empty() {
+            return rays.t_max;
+        }
+        let zero = L::of(0.0);
+        // The nearest meeting so far, as height / approach (approach 0:
+        // none), compared without dividing.
+        let (mut height, mut approach) = (L::of(1.0), zero);
+        let slack = L::of(scene.slack);
+        for w in &scene.walls {
+            let n = Vec3::new(L::constant(w[0]), L::constant(w[1]), L::constant(w[2]));
+            let h = rays.o.dot(n) - L::constant(w[3]) + slack;
+            let a = -rays.d.dot(n);
+            let nearer = h.gt(zero) & a.gt(zero) & (h * approach).lt(height * a);
+            height = L::select(nearer, h, height);
+            approach = L::select(nearer, a, approach);
+        }
+        let met = rays.active & approach.gt(zero);
+        let relaxation = scene.relaxation.max(1.0);
+        let t = height / L::select(met, approach, L::of(1.0)) * L::of(relaxation * (1.0 + 1e-3));
+        L::select(met, t.min(rays.t_max), rays.t_max)
+    }
+}
+
+impl<L: Packet> SceneDistance<L> for Bounded<'_> {
+    type Scratch = Candidates;
+
+    fn scratch(&self) -> Candidates {
+        // Taken out of the thread-local rather than used inside `with`: a
+        // closure there would be compiled without the kernel's target
+        // features.
+        CANDIDATES.take()
+    }
+
+    fn give_back(&self, scratch: Candidates) {
+        CANDIDATES.set(scratch);
+    }
+
+    /// Chooses the objects the packet `rays` evaluates: those whose bound
+    /// some ray passes within the margin plus `reach` of, before it meets a
+    /// wall.
+    #[inline(always)]
+    fn begin(&self, rays: &Rays<L>, _from_camera: bool, reach: f64, c: &mut Candidates) {
+        let scene = self.scene;
+        let cull = Some(scene.margin + reach);
+        let rays = &Rays { t_max: self.walled(rays), ..*rays };
+        scene.fill(rays, cull, self.steps && scene.planes.is_some(), c);
+        if c.list.iter().any(|c: &Candidate| !c.lipschitz) {
+            // A distance estimator that is not 1-Lipschitz (the Mandelbulb's)
+            // is not a distance: where a ray hits
+            // it depends on every step before, and its normals (differences
+            // of the estimator at the hit) on where exactly that is. A packet
+            // that can reach one is not culled (nor are steps shortened),
+            // so that it steps exactly as without culling and renders the
+            // same image.
+            scene.fill(rays, None, false, c);
+        }
+    }
+
+    /// Distance to the scene and the nearest object's id (−1 for none), per
+    /// lane, for rays at `t` (the active ones) that are at `p`, and how
+    /// many objects that took.
+    ///
+    /// With bounded steps, objects whose span the rays have left, or that
+    /// no step as long as the distance so far reaches, are left out: they
+    /// cannot be hit within this step, so the step is safe, though it can be
+    /// longer than the distance to them (the march needs fewer steps). Not
+    /// with soft shadows: they sample the distance at every step of a shadow
+    /// ray, from where the camera ray stopped, and both move with the steps
+    /// (measured: 0.14% of the soft_shadows scene's pixels then moved by more
+    /// than 1/255, in its penumbrae). With over-relaxed stepping a step can
+    /// be ω times the distance, and so is the reach.
+    #[inline(always)]
+    fn nearest(&self, p: Vec3<L>, _dir: Vec3<L>, t: L, active: L::Mask, leaving: L, c: &mut Candidates) -> (L, L, u32) {
+        let scene = self.scene;
+        let bounded = self.steps;
+        let mut near = Nearest::<L>::new();
+        let ninf = L::of(f64::NEG_INFINITY);
+        let relaxation = scene.relaxation;
+        // Bounds every ray has left cannot be hit again, except after an
+        // over-relaxed step: it may have jumped across a bound, and the check
+        // of that step (do the two points' unbounding spheres overlap?) needs
+        // the distance to what it jumped over. Skipping it there let relaxed
+        // steps pass through objects (found by the sweep: bench96's FLIP
+        // 0.022 against 0.0007, tests/stepping.rs).
+        let skip_behind = bounded && relaxation <= 1.0;
+        // Per lane, how far this step can reach (−inf on inactive lanes). A
+        // candidate entered beyond every lane's reach ends the list. Both
+        // tests are lane compares, not horizontal minima or maxima (those
+        // took 8% of a bench96 render, `perf record`).
+        let mut reach = L::of(f64::INFINITY);
+        let omega = L::of(relaxation);
+        for (slot, cand) in c.list.iter().enumerate() {
+            if bounded && !reach.ge(L::constant(cand.span.enter)).any() {
+                break;
+            }
+            if skip_behind && !(active & t.le(L::constant(cand.span.leave))).any() {
+                continue;
+            }
+            // A plane that no active lane's step reaches its own entry of:
+            // the packet's entry is its earliest lane's, and a packet whose
+            // lanes went far apart (reflections toward thousands of nearly
+            // parallel planes) evaluated every plane one lane had come near
+            // at every later step of every lane.
+            if cand.entries != NO_ENTRIES && !reach.ge(L::load(&c.entries[cand.entries as usize])).any() {
+                continue;
+            }
+            let mut d = scene.objects[cand.object as usize].distance(p);
+            if bounded {
+                // Each lane leaves the convex object it starts on (if any):
+                // its distance there is tiny at first and would only make
+                // the first steps tiny (a shadow or reflection ray took most
+                // of its steps climbing away from it), and the ray cannot
+                // meet it again.
+                let object = L::of(cand.object as f64);
+                d = L::select(leaving.ge(object) & leaving.le(object), L::of(f64::INFINITY), d);
+            }
+            near.offer(cand.object, slot, d);
+            if bounded {
+                reach = L::select(active, t + near.best * omega, ninf);
+            }
+        }
+        (near.best, near.id, near.evaluated)
+    }
+
+    fn rewind(&self, c: &mut Candidates) {
+        c.rewind();
+    }
+
+    #[inline(always)]
+    fn object(&self, id: usize, p: Vec3<L>) -> L {
+        self.scene.objects[id].distance(p)
+    }
+
+    /// Per lane, the object a shadow or reflection ray from a hit leaves, if
+    /// bounded steps may leave it out (see `nearest`); −1 for
+    /// none.
+    ///
+    /// A convex object lies on one side of the plane tangent to it at the
+    /// hit, and these rays start off the surface and move away from that
+    /// plane (a reflection has r·n = −d·n > 0; shadow rays go only to lights
+    /// with n·l > 0, specialized, and a light behind the surface adds
+    /// nothing anyway): they cannot meet it again. Only with bounded steps,
+    /// whose steps already differ from the unculled march's; the estimated
+    /// normal at an edge of a box is a blend of the faces' normals, still
+    /// a normal of a plane the box lies behind.
+    #[inline(always)]
+    fn leaving(&self, id: L, hit: L::Mask) -> L {
+        if !self.steps {
+            return L::of(-1.0);
+        }
+        L::from_fn(|i| {
+            let object = id.lane(i);
+            if L::mask_lane(hit, i) && self.scene.convex[object as usize] { object } else { -1.0 }
+        })
+    }
+}

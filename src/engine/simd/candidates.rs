@@ -1,0 +1,277 @@
+//! The candidates of a packet's march: the objects whose bounds some of its
+//! rays come near, chosen once per march ([`Prepared::fill`]) and read at
+//! every step by the culling strategies, with what exact culling learns of
+//! each along the way ([`Record`]).
+
+use super::bounds::{Bound, Slabs, Span, inlined, segment_box};
+use super::{MAX_LANES, Prepared};
+use crate::integrator::Rays;
+use crate::real::Packet;
+
+/// An object a packet evaluates, and where along its rays it can matter.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Candidate {
+    pub(super) span: Span,
+    pub(super) object: u32,
+    /// Whether its SDF changes no faster than the point moves (all but the
+    /// Mandelbulb's estimator): exact culling then keeps a record of it.
+    pub(super) lipschitz: bool,
+    /// For a plane with bounded steps in a scene of many planes (a
+    /// [`PlaneTree`](crate::planes::PlaneTree)), where its lanes' entries are in
+    /// [`Candidates::entries`] (`NO_ENTRIES` for none).
+    pub(super) entries: u32,
+}
+
+pub(super) const NO_ENTRIES: u32 = u32::MAX;
+
+/// The objects a packet of rays evaluates, by `span.enter`: scratch space
+/// reused from march to march (one per thread), so that the render loop
+/// allocates nothing once it runs.
+#[derive(Default)]
+pub(crate) struct Candidates {
+    pub(super) list: Vec<Candidate>,
+    /// Per candidate plane (with bounded steps), the t at which each lane
+    /// comes within the margin of it (+∞ for lanes that do not).
+    pub(super) entries: Vec<[f64; MAX_LANES]>,
+    /// For exact culling, one per candidate (see
+    /// [`Exact`](super::exact::Exact)).
+    pub(super) records: Vec<Record>,
+    /// `records[i].line`, side by side, for a quick first pass.
+    pub(super) lines: Vec<Line>,
+    /// `stamp[object] == march` for the candidates of the current march.
+    pub(super) stamp: Vec<u32>,
+    pub(super) march: u32,
+    /// Per lane, t plus a lower bound of the distance to every object that
+    /// is not a candidate, from the last search through the hierarchy.
+    pub(super) rest: [f64; MAX_LANES],
+    /// A lower bound of the distance from every point of the packet's
+    /// segments to every plane that is not a candidate (+∞ for none), so
+    /// that a search skips the planes (one by one, they took most of a
+    /// render at 100,000 objects).
+    pub(super) planes_beyond: f64,
+    /// Per lane, the index in `list` of the nearest candidate at the last
+    /// step (−1 for none).
+    pub(super) leads: [f64; MAX_LANES],
+    /// Steps of the current march so far.
+    pub(super) step: u32,
+}
+
+/// What exact culling knows of a candidate during a march: per lane, a
+/// line in t below its distance for the rest of the march,
+/// `distance(t) ≥ base + slope · t`. Three kinds of line:
+/// - after an evaluation, `d − (t − t₀)`: an SDF changes no faster than the
+///   point moves;
+/// - for a plane, its distance itself (affine along a ray);
+/// - from a ball, the tangent of the ball's distance at t₀: along a line
+///   that distance is convex in t, so the tangent stays below it, and for
+///   an object the ray moves past it does not fall at all.
+#[derive(Clone, Copy)]
+pub(super) struct Record {
+    pub(super) base: [f64; MAX_LANES],
+    pub(super) slope: [f64; MAX_LANES],
+    /// One line below every active lane's, for the scalar first pass.
+    pub(super) line: Line,
+    /// The step it was last evaluated at.
+    pub(super) step: u32,
+}
+
+/// A lower bound `low + slope · (t − since)` of the distance on every lane
+/// (t ≥ `since`, the least t of the lanes when it was made).
+#[derive(Clone, Copy)]
+pub(super) struct Line {
+    pub(super) low: f64,
+    pub(super) slope: f64,
+    pub(super) since: f64,
+}
+
+impl Line {
+    /// The bound for lanes with t between `first` and `last`.
+    #[inline(always)]
+    pub(super) fn least(self, first: f64, last: f64) -> f64 {
+        self.low + (self.slope * (first - self.since)).min(self.slope * (last - self.since))
+    }
+}
+
+impl Record {
+    pub(super) const UNSEEN: Record = Record {
+        base: [f64::NEG_INFINITY; MAX_LANES],
+        slope: [0.0; MAX_LANES],
+        line: Line { low: f64::NEG_INFINITY, slope: 0.0, since: 0.0 },
+        step: 0,
+    };
+
+    /// Keeps the line through `bound` at `t` with `slope`, per lane (a lower
+    /// bound of the distance from `t` on).
+    #[inline(always)]
+    pub(super) fn keep<L: Packet>(&mut self, bound: L, slope: L, t: L, active: L::Mask) {
+        let inf = L::of(f64::INFINITY);
+        (bound - slope * t).store(&mut self.base);
+        slope.store(&mut self.slope);
+        let since = L::select(active, t, inf).min_lane();
+        self.line = Line {
+            low: L::select(active, bound + slope * (L::of(since) - t), inf).min_lane(),
+            slope: L::select(active, slope, inf).min_lane(),
+            since,
+        };
+    }
+
+    /// The lower bound of the distance of lanes at `t`.
+    #[inline(always)]
+    pub(super) fn at<L: Packet>(&self, t: L) -> L {
+        L::load(&self.base) + L::load(&self.slope) * t
+    }
+}
+
+impl Candidates {
+    /// Starts the exact-culling records of a march over `objects` objects,
+    /// once `list` holds its candidates.
+    pub(super) fn start(&mut self, objects: usize) {
+        self.records.clear();
+        self.records.resize(self.list.len(), Record::UNSEEN);
+        self.lines.clear();
+        self.lines.resize(self.list.len(), Record::UNSEEN.line);
+        if self.stamp.len() != objects || self.march == u32::MAX {
+            self.stamp.clear();
+            self.stamp.resize(objects, 0);
+            self.march = 0;
+        }
+        self.march += 1;
+        for c in &self.list {
+            self.stamp[c.object as usize] = self.march;
+        }
+        self.rest = [f64::NEG_INFINITY; MAX_LANES];
+        self.leads = [-1.0; MAX_LANES];
+        self.step = 0;
+    }
+
+    /// Makes `cand` a candidate for the rest of the march, with nothing
+    /// known of it yet.
+    pub(super) fn promote(&mut self, cand: Candidate) {
+        self.stamp[cand.object as usize] = self.march;
+        self.list.push(cand);
+        self.records.push(Record::UNSEEN);
+        self.lines.push(Record::UNSEEN.line);
+    }
+
+    /// Forgets every lower bound in t: they hold only for t at or after
+    /// the point they were made at, and a relaxed step that overshot sends
+    /// its lanes back.
+    pub(super) fn rewind(&mut self) {
+        self.records.fill(Record::UNSEEN);
+        self.lines.fill(Record::UNSEEN.line);
+        self.rest = [f64::NEG_INFINITY; MAX_LANES];
+    }
+
+    pub(super) fn is_candidate(&self, object: u32) -> bool {
+        self.stamp[object as usize] == self.march
+    }
+}
+
+thread_local! {
+    pub(super) static CANDIDATES: std::cell::RefCell<Candidates> = std::cell::RefCell::default();
+}
+
+impl Prepared {
+    /// Chooses the candidates of a packet's march: every object (`cull`
+    /// `None`), or those whose bound some ray of `rays` passes within the
+    /// margin `cull` of, in the order a step evaluates them. `with_entries`:
+    /// keep each lane's entry of every candidate plane (bounded steps in a
+    /// scene of many planes).
+    #[inline(always)]
+    pub(super) fn fill<L: Packet>(&self, rays: &Rays<L>, cull: Option<f64>, with_entries: bool, c: &mut Candidates) {
+        c.list.clear();
+        c.entries.clear();
+        let mut planes_beyond = f64::INFINITY;
+        match cull {
+            None => c.list.extend((0..self.objects.len() as u32).map(|object| Candidate {
+                entries: NO_ENTRIES,
+                span: Span::ALWAYS,
+                object,
+                lipschitz: self.lipschitz[object as usize],
+            })),
+            Some(margin) => {
+                let mut consider = inlined(
+                    #[inline(always)]
+                    |object: u32| {
+                        let bound = &self.bounds[object as usize];
+                        let Some((span, enter)) = bound.span(rays, margin) else { return false };
+                        let mut entries = NO_ENTRIES;
+                        // Only with many planes: the load and compare cost
+                        // bench96 and scene0 5% (tools/ab-render, 0.94x and
+                        // 0.95x) and saved them little.
+                        if with_entries && bound.is_plane() {
+                            entries = c.entries.len() as u32;
+                            let mut lanes = [f64::INFINITY; MAX_LANES];
+                            enter.store(&mut lanes);
+                            c.entries.push(lanes);
+                        }
+                        c.list.push(Candidate { span, object, lipschitz: self.lipschitz[object as usize], entries });
+                        true
+                    },
+                );
+                // Planes are unbounded: each is tested, first in scalar
+                // arithmetic against a box around the packet's segments
+                // (many planes, through their tree).
+                let segments = segment_box(rays);
+                let centre = (segments.lo + segments.hi) * 0.5;
+                let half = (segments.hi - segments.lo) * 0.5;
+                let mut plane = inlined(
+                    #[inline(always)]
+                    |beyond: &mut f64, object: u32| {
+                        if let Bound::HalfSpace(h) = self.bounds[object as usize] {
+                            // The lowest point of the box above the plane's
+                            // slab: no ray comes near the plane.
+                            let lowest = h.normal.dot(centre) - h.normal.abs().dot(half) - h.offset;
+                            if lowest > margin {
+                                *beyond = beyond.min(lowest);
+                                return;
+                            }
+                        }
+                        if !consider(object) {
+                            // No ray passes within the margin of it.
+                            *beyond = beyond.min(margin);
+                        }
+                    },
+                );
+                match &self.planes {
+                    None => {
+                        for &object in &self.unbounded {
+                            plane(&mut planes_beyond, object);
+                        }
+                    }
+                    // Many planes: groups whose bound is above the margin
+                    // over all the box are skipped whole (the candidates
+                    // are those of the test one by one).
+                    Some(tree) => tree.visit(
+                        &mut planes_beyond,
+                        #[inline(always)]
+                        |beyond, group| {
+                            let lowest = group.lowest_in(centre, half);
+                            if lowest > margin {
+                                *beyond = beyond.min(lowest);
+                            }
+                            lowest <= margin
+                        },
+                        plane,
+                    ),
+                }
+                let slabs = Slabs::new(rays);
+                self.bvh.visit(
+                    #[inline(always)]
+                    |b| slabs.reach(rays, b, margin),
+                    // Inlined, like every closure of a kernel: left out of
+                    // line, the bound tests of the balls ran without the
+                    // kernel's vector instructions (`perf`: 7% of scene0).
+                    #[inline(always)]
+                    |object| {
+                        consider(object);
+                    },
+                );
+                // Nearest entry first: a step evaluates the list up to the
+                // first object it cannot reach.
+                c.list.sort_unstable_by(|a, b| a.span.enter.wide().total_cmp(&b.span.enter.wide()));
+            }
+        }
+        c.planes_beyond = planes_beyond;
+    }
+}

@@ -1,0 +1,269 @@
+//! Exact culling (`--culling exact`): a step evaluates only the objects
+//! that may be nearer than the nearest found so far, so its distance and
+//! nearest object are those of every object, to the last bit; what it
+//! skips, it skips by a lower bound of the distance.
+
+use super::bounds::{Bound, Span, box_may_be_nearer, inlined};
+use super::candidates::{CANDIDATES, Candidate, Candidates, NO_ENTRIES};
+use super::{Nearest, Prepared};
+use crate::integrator::{Rays, SceneDistance};
+use crate::real::{Mask, Packet};
+use crate::vector::Vec3;
+
+/// The exact-culling strategy over a prepared scene.
+pub(crate) struct Exact<'p> {
+    pub(super) scene: &'p Prepared,
+}
+
+impl<L: Packet> SceneDistance<L> for Exact<'_> {
+    type Scratch = Candidates;
+
+    fn scratch(&self) -> Candidates {
+        CANDIDATES.take()
+    }
+
+    fn give_back(&self, scratch: Candidates) {
+        CANDIDATES.set(scratch);
+    }
+
+    /// Chooses the candidates: the objects whose bound some ray passes
+    /// within the margin of. Exact steps evaluate whatever may be nearer,
+    /// candidate or not: no reach or special case is needed.
+    #[inline(always)]
+    fn begin(&self, rays: &Rays<L>, _from_camera: bool, _reach: f64, c: &mut Candidates) {
+        let scene = self.scene;
+        // Exact steps evaluate whatever may be nearer, candidate or
+        // not: no reach or special case is needed.
+        scene.fill(rays, Some(scene.margin), false, c);
+        c.start(scene.objects.len());
+        // Each record starts from the candidate's bound at the rays'
+        // origins, so that a candidate far along the rays is skipped by
+        // its line until the rays come near.
+        let zero = L::of(0.0);
+        for ((cand, record), line) in c.list.iter().zip(c.records.iter_mut()).zip(c.lines.iter_mut()) {
+            if cand.lipschitz {
+                let (bound, slope) = self.bound_line(cand.object, rays.o, rays.d);
+                record.keep(bound, slope, zero, rays.active);
+                *line = record.line;
+            }
+        }
+    }
+
+    /// The same distance and id as evaluating every object, from the
+    /// objects that may be nearer.
+    ///
+    /// An object is skipped only where, on every active lane, a lower bound
+    /// of its distance exceeds the nearest distance found so far plus the
+    /// rounding slack, so that it could not have changed the minimum. The
+    /// bounds, cheapest first:
+    /// - outside its span, a ray is more than the culling margin from an
+    ///   object's bound, and so is every ray from every object that is not a
+    ///   candidate;
+    /// - the candidate's [`Record`]: per lane, a line in t below its
+    ///   distance (not for the Mandelbulb, whose estimator is not
+    ///   1-Lipschitz);
+    /// - outside its bound, every shape's distance is at least the distance
+    ///   to the bound (the SDFs are exact, and the Mandelbulb's bound is
+    ///   where it returns the distance to its ball); a plane's bound is its
+    ///   distance.
+    ///
+    /// Where a lane's distance is beyond the margin, the objects that are not
+    /// candidates are searched too, through the hierarchy.
+    #[inline(always)]
+    fn nearest(&self, p: Vec3<L>, dir: Vec3<L>, t: L, active: L::Mask, _leaving: L, c: &mut Candidates) -> (L, L, u32) {
+        let scene = self.scene;
+        let (inf, ninf) = (L::of(f64::INFINITY), L::of(f64::NEG_INFINITY));
+        let first = L::select(active, t, inf).min_lane();
+        let last = L::select(active, t, ninf).max_lane();
+        let slack = L::of(scene.slack);
+        // Every lane is at least this far from the bounds of the objects
+        // that are not candidates, and from those it is outside the span of.
+        let beyond = scene.margin - scene.slack;
+        c.step += 1;
+        let step = c.step;
+        let mut near = Nearest::<L>::new();
+        // The nearest candidates of the last step come first (the nearest of
+        // at most two lanes): the distance found is then small from the
+        // start, and most candidates are skipped by one scalar comparison.
+        let leads = L::load(&c.leads);
+        let mut lead = [usize::MAX; 2];
+        let mut todo = active & leads.ge(L::of(0.0));
+        for slot in &mut lead {
+            let Some(lane) = (0..L::LANES).find(|&i| L::mask_lane(todo, i)) else { break };
+            *slot = leads.lane(lane) as usize;
+            let at = L::of(*slot as f64);
+            todo = todo & !(leads.ge(at) & leads.le(at));
+        }
+        let mut leading = lead.into_iter().filter(|&slot| slot != usize::MAX);
+        // Then every candidate, with a first pass over the least bounds
+        // alone, 64 at a time; then, if the objects that are not candidates
+        // may be nearer, a search through the hierarchy makes candidates of
+        // them, and the pass goes on over those. One loop with one place
+        // that evaluates: the SDFs are inlined there, once per kernel.
+        let mut base = 0;
+        let mut bits = 0u64;
+        let mut searched = false;
+        // The largest distance of an active lane so far.
+        let mut worst = f64::INFINITY;
+        loop {
+            let slot = if let Some(slot) = leading.next() {
+                slot
+            } else if bits != 0 {
+                let slot = base - 64 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                slot
+            } else if base < c.lines.len() {
+                let limit = worst + scene.slack;
+                let chunk = &c.lines[base..c.lines.len().min(base + 64)];
+                for (i, line) in chunk.iter().enumerate() {
+                    bits |= ((line.least(first, last) <= limit) as u64) << i;
+                }
+                base += 64;
+                continue;
+            } else if !searched {
+                // The objects that are not candidates are farther than
+                // `beyond`, and than what the last search left.
+                let rest = (L::load(&c.rest) - t).max(L::of(beyond));
+                if !(active & rest.le(near.best + slack)).any() {
+                    break;
+                }
+                searched = true;
+                let planes_beyond = c.planes_beyond;
+                // Every object that may be nearer than the distance so far
+                // becomes a candidate, and the next steps bound it by its
+                // own record. The distance falls as objects are promoted (by
+                // an upper bound of theirs), and so does the reach of the
+                // search. Promoting farther objects too (up to twice the
+                // distance, as this did first) saves searches at later steps
+                // but makes every step test more records: at 10,000 objects
+                // each step then tested ten times more candidates, and the
+                // render took 1.8x as long (docs/benchmarks.md).
+                let upper = std::cell::Cell::new(near.best);
+                let reach = inlined(
+                    #[inline(always)]
+                    || upper.get().max(L::of(0.0)),
+                );
+                base = c.list.len();
+                let mut offer = inlined(
+                    #[inline(always)]
+                    |object: u32| {
+                        if !c.is_candidate(object) && self.may_be_nearer(object, p, reach(), active) {
+                            let lipschitz = scene.lipschitz[object as usize];
+                            c.promote(Candidate { span: Span::ALWAYS, object, lipschitz, entries: NO_ENTRIES });
+                            upper.set(upper.get().min(self.upper_distance(object, p)));
+                        }
+                    },
+                );
+                // The planes that are not candidates are at least
+                // `planes_beyond` from every point of the segments.
+                if planes_beyond - scene.slack <= L::select(active, reach(), ninf).max_lane() {
+                    for &object in &scene.unbounded {
+                        offer(object);
+                    }
+                }
+                scene.bvh.visit(
+                    #[inline(always)]
+                    |b| box_may_be_nearer(b, p, reach(), scene.slack, active),
+                    offer,
+                );
+                // What was not made a candidate is farther than `reach`.
+                (reach() + t).store(&mut c.rest);
+                continue;
+            } else {
+                break;
+            };
+            let (cand, record) = (c.list[slot], &c.records[slot]);
+            if record.step == step {
+                continue;
+            }
+            if record.line.least(first, last) > worst + scene.slack {
+                continue;
+            }
+            if worst <= beyond && (cand.span.enter.wide() > last || cand.span.leave.wide() < first) {
+                continue;
+            }
+            if !(active & record.at(t).le(near.best + slack)).any() {
+                continue;
+            }
+            let record = &mut c.records[slot];
+            let (bound, slope) = self.bound_line(cand.object, p, dir);
+            if !(active & bound.le(near.best.max(L::of(0.0)))).any() {
+                // A lower bound found without evaluating.
+                if cand.lipschitz {
+                    record.keep(bound, slope, t, active);
+                }
+            } else {
+                let d = scene.objects[cand.object as usize].distance(p);
+                near.offer(cand.object, slot, d);
+                record.step = step;
+                if cand.lipschitz {
+                    // A plane's distance is exactly its line.
+                    let slope = if scene.bounds[cand.object as usize].is_plane() { slope } else { L::of(-1.0) };
+                    record.keep(d, slope, t, active);
+                }
+                worst = L::select(active, near.best, ninf).max_lane();
+            }
+            c.lines[slot] = record.line;
+        }
+        near.slot.store(&mut c.leads);
+        (near.best, near.id, near.evaluated)
+    }
+
+    fn rewind(&self, c: &mut Candidates) {
+        c.rewind();
+    }
+
+    #[inline(always)]
+    fn object(&self, id: usize, p: Vec3<L>) -> L {
+        self.scene.objects[id].distance(p)
+    }
+}
+
+impl Exact<'_> {
+    /// A lower bound of the distance to `object` at `p`, and its slope
+    /// along `dir` (a unit vector), from the object's bound: for a ball, the
+    /// distance to it less the slack (for the Mandelbulb a bound only
+    /// outside the ball); for a plane, its distance less the slack, whose
+    /// slope is exact.
+    #[inline(always)]
+    fn bound_line<L: Packet>(&self, object: u32, p: Vec3<L>, dir: Vec3<L>) -> (L, L) {
+        match self.scene.bounds[object as usize] {
+            Bound::Ball { center, radius } => {
+                let v = p - Vec3::of(center);
+                let len = v.length();
+                let zero = L::of(0.0);
+                // At the centre the tangent's slope is anywhere in [−1, 1].
+                let slope = L::select(len.gt(zero), v.dot(dir) / L::select(len.gt(zero), len, L::of(1.0)), L::of(-1.0));
+                (len - L::of(radius + self.scene.slack), slope.max(L::of(-1.0)).min(L::of(1.0)))
+            }
+            Bound::HalfSpace(h) => (h.height(p, self.scene.slack), dir.dot(Vec3::of(h.normal))),
+        }
+    }
+
+    /// An upper bound of the distance to `object` at `p` (roughly: it is
+    /// only used to narrow a search): for a plane its distance, otherwise
+    /// the distance to its position plus the SDF there.
+    #[inline(always)]
+    fn upper_distance<L: Packet>(&self, object: u32, p: Vec3<L>) -> L {
+        match self.scene.bounds[object as usize] {
+            Bound::Ball { center, .. } => {
+                (p - Vec3::of(center)).length() + L::of(self.scene.centre_distance[object as usize])
+            }
+            Bound::HalfSpace(h) => h.height(p, 0.0),
+        }
+    }
+
+    /// Whether `object` may be nearer than `best` to some active lane at `p`.
+    #[inline(always)]
+    fn may_be_nearer<L: Packet>(&self, object: u32, p: Vec3<L>, best: L, active: L::Mask) -> bool {
+        match self.scene.bounds[object as usize] {
+            Bound::Ball { center, radius } => {
+                // No square root: |p − c| ≤ R + slack + max(best, 0).
+                let r = best.max(L::of(0.0)) + L::of(radius + self.scene.slack);
+                (active & (p - Vec3::of(center)).length_squared().le(r * r)).any()
+            }
+            // The plane's own distance, less the slack.
+            Bound::HalfSpace(h) => (active & h.height(p, self.scene.slack).le(best.max(L::of(0.0)))).any(),
+        }
+    }
+}
