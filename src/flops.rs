@@ -193,7 +193,6 @@ macro_rules! counted {
 
         crate::real::one_lane_packet!(
             Counted<$t>,
-            std::mem::size_of::<$t>(),
             |x: Counted<$t>| x.0 as f64,
             |x: f64| Counted(x as $t)
         );

@@ -105,13 +105,9 @@ pub trait Real:
 ///
 /// `Real::of` rounds an `f64` to the type's precision where it is used:
 /// for single-precision lanes a conversion and a broadcast each time a
-/// constant is read. Conversions and broadcasts took about a sixth of the
-/// samples of an f32 march (`perf annotate`, bench96), though most were not
-/// the scene's constants: keeping an object's placement this way made no
-/// measurable difference on its own (1.005×), the spans' lane compares that
-/// use it gained 1.034× (`tools/ab-render`). Rounded once when the scene is
-/// prepared, the constant is broadcast straight from memory; the value is
-/// the same, so the images are too.
+/// constant is read. Rounded once when the scene is prepared, the constant
+/// is broadcast straight from memory; the value is the same, so the images
+/// are too. (What it gained: docs/benchmarks.md, "Constants and powers".)
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Constant {
     wide: f64,
@@ -154,11 +150,10 @@ const SQUARING_LIMIT: f64 = 256.0;
 /// [0, 256), else by [`Real::powf`].
 ///
 /// Phong exponents are whole numbers in practice (every shininess of the
-/// course scenes is), and the lanes of a packet then need no call to the
-/// scalar `pow` per lane: 1.045× on bench96 for Phong's power (within the
-/// noise), 1.26× on the showcase for the Mandelbulb's r^7
-/// (`tools/ab-render`). At most eight squarings and eight multiplies: the
-/// result is within a few units in the last place of `powf`'s.
+/// course scenes is), and so is the Mandelbulb's power: the lanes of a
+/// packet then need no call to the scalar `pow` per lane (docs/benchmarks.md,
+/// "Constants and powers"). At most eight squarings and eight multiplies:
+/// the result is within a few units in the last place of `powf`'s.
 #[inline(always)]
 pub fn power<R: Real>(x: R, e: R) -> R {
     let zero = R::of(0.0);
@@ -197,8 +192,8 @@ pub trait Scalar: Real<Mask = bool> + Packet + PartialOrd {
 /// once, for every engine.
 pub trait Packet: Real {
     const LANES: usize;
-    /// Bytes of one lane (4 for f32, 8 for f64).
-    const LANE_BYTES: usize;
+    /// The instruction set the packet's kernels are compiled for.
+    const TARGET: Target;
     fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
     fn lane(self, i: usize) -> f64;
     fn mask_lane(m: Self::Mask, i: usize) -> bool;
@@ -222,13 +217,24 @@ pub trait Packet: Real {
     }
 }
 
+/// The instruction set a [`Packet`] type's code is compiled for (see
+/// `simd::isa`): a type-level tag, so that the kernels are entered by what
+/// the type says, not by its lane count.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Target {
+    /// Plain code: scalars, and lanes without a vector instruction set.
+    Portable,
+    Avx2,
+    Avx512,
+}
+
 /// [`Packet`] for a one-lane number type that converts to and from `f64`
 /// (the plain floats here, the flop counter in `flops.rs`).
 macro_rules! one_lane_packet {
-    ($t:ty, $bytes:expr, $to:expr, $from:expr) => {
+    ($t:ty, $to:expr, $from:expr) => {
         impl $crate::real::Packet for $t {
             const LANES: usize = 1;
-            const LANE_BYTES: usize = $bytes;
+            const TARGET: $crate::real::Target = $crate::real::Target::Portable;
             #[inline(always)]
             fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
                 $from(f(0))
@@ -367,7 +373,7 @@ macro_rules! impl_real_for_float {
             }
         }
 
-        one_lane_packet!($t, std::mem::size_of::<$t>(), |x: $t| x as f64, |x: f64| x as $t);
+        one_lane_packet!($t, |x: $t| x as f64, |x: f64| x as $t);
     };
 }
 

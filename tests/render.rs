@@ -1,7 +1,8 @@
 //! Renders checked against answers worked out independently: analytic
 //! ray–sphere intersections, hand-computed shading, reflection depth and
-//! shadows.
+//! shadows. Each check runs on every engine, culling mode and precision.
 
+use sphere::engine::{self, Culling, Precision};
 use sphere::{Image, RenderOptions, Scene, render};
 
 fn load(json: &str) -> Scene {
@@ -10,6 +11,24 @@ fn load(json: &str) -> Scene {
 
 fn render_scene(scene: &Scene) -> Image {
     render(scene, &scene.settings, &RenderOptions::default(), &|_| {}).unwrap().image
+}
+
+/// The scene rendered by every engine (the `simd` engine in each culling
+/// mode) in both precisions, each with its name.
+fn renders(scene: &Scene) -> Vec<(String, Image)> {
+    let mut out = Vec::new();
+    for e in engine::engines() {
+        let cullings =
+            if e.culls() { vec![Culling::Off, Culling::Exact, Culling::Bounded] } else { vec![Culling::Off] };
+        for culling in cullings {
+            for precision in [Precision::F64, Precision::F32] {
+                let options = RenderOptions { engine: e.name().into(), precision, culling, ..RenderOptions::default() };
+                let image = render(scene, &scene.settings, &options, &|_| {}).unwrap().image;
+                out.push((format!("{} {} culling {}", e.name(), precision.name(), culling.name()), image));
+            }
+        }
+    }
+    out
 }
 
 /// One unit sphere at z = 5 in front of a camera at the origin; `render` and
@@ -26,7 +45,12 @@ fn single_sphere(material: &str, light: &str, render: &str) -> String {
 #[test]
 fn silhouette_and_depth_match_analytic_intersection() {
     let scene = load(&single_sphere("", "", r#"{"width": 41, "height": 41}"#));
-    let image = render_scene(&scene);
+    for (what, image) in renders(&scene) {
+        silhouette_and_depth(&what, &image);
+    }
+}
+
+fn silhouette_and_depth(what: &str, image: &Image) {
     let tan_half = (15f64).to_radians().tan();
     let mut checked = 0;
     for y in 0..41 {
@@ -43,21 +67,21 @@ fn silhouette_and_depth_match_analytic_intersection() {
             let miss_distance = (c - d * along).length();
             let p = image.pixel(x, y);
             if miss_distance < 0.99 {
-                assert_eq!(p.object_id, 0.0, "pixel {x},{y} should hit");
+                assert_eq!(p.object_id, 0.0, "{what}: pixel {x},{y} should hit");
                 let t = along - (1.0 - miss_distance * miss_distance).sqrt();
-                assert!((p.depth as f64 - t).abs() < 2e-3, "depth {} vs {t} at {x},{y}", p.depth);
+                assert!((p.depth as f64 - t).abs() < 2e-3, "{what}: depth {} vs {t} at {x},{y}", p.depth);
                 checked += 1;
             } else if miss_distance > 1.01 {
-                assert_eq!(p.object_id, -1.0, "pixel {x},{y} should miss");
+                assert_eq!(p.object_id, -1.0, "{what}: pixel {x},{y} should miss");
                 assert_eq!(p.depth, f32::INFINITY);
             }
         }
     }
-    assert!(checked > 100, "only {checked} pixels hit");
+    assert!(checked > 100, "{what}: only {checked} pixels hit");
     let centre = image.pixel(20, 20);
-    assert!((centre.depth - 4.0).abs() < 1e-3);
+    assert!((centre.depth - 4.0).abs() < 1e-3, "{what}");
     let n = centre.normal;
-    assert!((n[0].abs() + n[1].abs() + (n[2] + 1.0).abs()) < 1e-3, "{n:?}");
+    assert!((n[0].abs() + n[1].abs() + (n[2] + 1.0).abs()) < 1e-3, "{what}: {n:?}");
 }
 
 #[test]
@@ -69,10 +93,12 @@ fn diffuse_shading_by_hand() {
         r#"{"position": [0, 0, 0], "emission": [1, 2, 4]}"#,
         r#"{"width": 9, "height": 9, "falloff": "none", "ambient": 0, "specular": 0}"#,
     ));
-    let rgb = render_scene(&scene).pixel(4, 4).rgb;
-    for (got, want) in rgb.iter().zip([0.5, 0.5, 0.5]) {
-        // The pixel centre ray is 1/81 of the field off axis: n·l = 1 − O(1e-5).
-        assert!((got - want).abs() < 1e-3, "{rgb:?}");
+    for (what, image) in renders(&scene) {
+        let rgb = image.pixel(4, 4).rgb;
+        for (got, want) in rgb.iter().zip([0.5, 0.5, 0.5]) {
+            // The pixel centre ray is 1/81 of the field off axis: n·l = 1 − O(1e-5).
+            assert!((got - want).abs() < 1e-3, "{what}: {rgb:?}");
+        }
     }
     // Linear falloff divides by the distance to the light (4 at the centre).
     let scene = load(&single_sphere(
@@ -80,9 +106,11 @@ fn diffuse_shading_by_hand() {
         r#"{"position": [0, 0, 0], "emission": [1, 2, 4]}"#,
         r#"{"width": 9, "height": 9, "falloff": "linear", "ambient": 0.1, "specular": 0}"#,
     ));
-    let rgb = render_scene(&scene).pixel(4, 4).rgb;
-    for (got, want) in rgb.iter().zip([0.05 + 0.125, 0.025 + 0.125, 0.0125 + 0.125]) {
-        assert!((got - want).abs() < 1e-3, "{rgb:?}");
+    for (what, image) in renders(&scene) {
+        let rgb = image.pixel(4, 4).rgb;
+        for (got, want) in rgb.iter().zip([0.05 + 0.125, 0.025 + 0.125, 0.0125 + 0.125]) {
+            assert!((got - want).abs() < 1e-3, "{what}: {rgb:?}");
+        }
     }
 }
 
@@ -104,23 +132,24 @@ fn shadows_block_the_light() {
                "render": {{"width": 21, "height": 21, "falloff": "none", "ambient": 0.25, "specular": 0, "shadows": "{shadows}"}}}}"#
         )
     };
-    let hard = render_scene(&load(&json("hard")));
     let none = render_scene(&load(&json("none")));
-    let centre = hard.pixel(10, 10);
-    assert_eq!(centre.object_id, 0.0, "the camera should look down at the floor");
-    assert!((centre.depth - 4.0).abs() < 1e-3);
-    // Lit floor: ambient + n·l, with n·l ≈ 1 under a light 20 units up.
-    assert!((centre.rgb[0] - 1.25).abs() < 1e-2, "{:?}", centre.rgb);
     // Shadowed floor gets the ambient term alone.
     let in_shadow =
         |img: &Image| img.pixels.iter().filter(|p| p.object_id == 0.0 && (p.rgb[0] - 0.25).abs() < 1e-6).count();
     assert_eq!(in_shadow(&none), 0);
-    let shadowed = in_shadow(&hard);
-    assert!(shadowed > 10, "only {shadowed} floor pixels in shadow");
-    // The umbra is right of centre (x > 0 is the right of the image here).
-    let right_half =
-        hard.pixels.iter().enumerate().filter(|(i, p)| i % 21 > 10 && (p.rgb[0] - 0.25).abs() < 1e-6).count();
-    assert_eq!(right_half, shadowed, "shadow on the wrong side");
+    for (what, hard) in renders(&load(&json("hard"))) {
+        let centre = hard.pixel(10, 10);
+        assert_eq!(centre.object_id, 0.0, "{what}: the camera should look down at the floor");
+        assert!((centre.depth - 4.0).abs() < 1e-3, "{what}");
+        // Lit floor: ambient + n·l, with n·l ≈ 1 under a light 20 units up.
+        assert!((centre.rgb[0] - 1.25).abs() < 1e-2, "{what}: {:?}", centre.rgb);
+        let shadowed = in_shadow(&hard);
+        assert!(shadowed > 10, "{what}: only {shadowed} floor pixels in shadow");
+        // The umbra is right of centre (x > 0 is the right of the image here).
+        let right_half =
+            hard.pixels.iter().enumerate().filter(|(i, p)| i % 21 > 10 && (p.rgb[0] - 0.25).abs() < 1e-6).count();
+        assert_eq!(right_half, shadowed, "{what}: shadow on the wrong side");
+    }
 }
 
 #[test]
@@ -134,10 +163,14 @@ fn reflection_depth_is_exact() {
             &format!(r#"{{"width": 9, "height": 9, "max_depth": {depth}, "background": [0.2, 0.3, 0.4]}}"#),
         ))
     };
-    assert_eq!(render_scene(&scene(0)).pixel(4, 4).rgb, [0.0, 0.0, 0.0]);
-    let one = render_scene(&scene(1)).pixel(4, 4).rgb;
-    for (got, want) in one.iter().zip([0.2, 0.3, 0.4]) {
-        assert!((got - want).abs() < 1e-6, "{one:?}");
+    for (what, image) in renders(&scene(0)) {
+        assert_eq!(image.pixel(4, 4).rgb, [0.0, 0.0, 0.0], "{what}");
+    }
+    for (what, image) in renders(&scene(1)) {
+        let one = image.pixel(4, 4).rgb;
+        for (got, want) in one.iter().zip([0.2, 0.3, 0.4]) {
+            assert!((got - want).abs() < 1e-6, "{what}: {one:?}");
+        }
     }
 }
 

@@ -7,9 +7,6 @@ use serde::Serialize;
 use sphere::{Image, Precision, RenderOptions, Scene, Settings, render};
 use std::path::PathBuf;
 
-/// Scenes whose purpose is to reach the step limit (none yet).
-const MEANT_TO_HIT_STEP_LIMIT: &[&str] = &[];
-
 fn scene_files() -> Vec<PathBuf> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
@@ -47,9 +44,7 @@ fn every_scene_renders_cleanly() {
                 assert!(p.rgb.iter().all(|c| c.is_finite() && *c >= 0.0), "{name}: pixel {:?}", p.rgb);
                 assert!(p.normal.iter().all(|c| c.is_finite()), "{name}: normal {:?}", p.normal);
             }
-            if !MEANT_TO_HIT_STEP_LIMIT.contains(&stem(&path).as_str()) {
-                assert_eq!(stats.counters.pixels_at_step_limit, 0, "{name}: pixels at the step limit");
-            }
+            assert_eq!(stats.counters.pixels_at_step_limit, 0, "{name}: pixels at the step limit");
             let hits = image.pixels.iter().filter(|p| p.object_id >= 0.0).count();
             assert!(hits > 0, "{name}: the camera sees nothing");
         }

@@ -8,7 +8,7 @@ const SCENE: &str = r#"{
   "pointlights": [],
   "objects": [
     {"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": -1}},
-    {"kind": "torus", "position": [0, 0, 5], "rotation": [90, 0, 0], "params": {"r1": 2, "r2": 0.5}}
+    {"kind": "torus", "position": [0, 0, 5], "rotation": [30, 0, 0], "params": {"r1": 2, "r2": 0.5}}
   ]
 }"#;
 
@@ -44,15 +44,18 @@ fn csv_points_from_stdin() {
 
 #[test]
 fn raw_f64_with_the_rotation_convention() {
-    // Rotated 90° about x, the ring lies in the world xy-plane in course (W = Rx(90)) and
-    // in sphere (W = Rx(−90)) alike; the point (0, 2, 5) is on the tube's centre line.
-    let raw: Vec<u8> = [0.0f64, 2.0, 5.0, 0.0, 0.0, 7.0].iter().flat_map(|v| v.to_le_bytes()).collect();
-    for convention in ["course", "sphere"] {
+    // Rotated 30° about x, the ring tilts one way in course (W = Rx(30)) and the other in
+    // sphere (W = Rx(−30)): the point of the tube's centre line above the centre's far side
+    // in one convention, (0, ±1, 5 + √3), is the other's mirror image, 1.5 from the
+    // other ring's tube (a shape the same in both conventions could not fail this).
+    let z = 5.0 + 3f64.sqrt();
+    let raw: Vec<u8> = [0.0f64, 1.0, z, 0.0, -1.0, z].iter().flat_map(|v| v.to_le_bytes()).collect();
+    for (convention, centre_line) in [("course", 0), ("sphere", 1)] {
         let (code, out, err) = sdf(&["--object", "1", "--format", "f64", "--rotation-convention", convention], &raw);
         assert_eq!(code, Some(0), "{err}");
         let d: Vec<f64> = out.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect();
-        assert!((d[0] + 0.5).abs() < 1e-12, "{convention}: {d:?}");
-        assert!((d[1] - (8.0f64.sqrt() - 0.5)).abs() < 1e-12, "{convention}: {d:?}");
+        assert!((d[centre_line] + 0.5).abs() < 1e-12, "{convention}: {d:?}");
+        assert!((d[1 - centre_line] - 1.5).abs() < 1e-12, "{convention}: {d:?}");
     }
 }
 

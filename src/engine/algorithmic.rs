@@ -14,7 +14,7 @@
 use super::{Engine, Job, Precision, render_by_bands};
 use crate::film::Image;
 use crate::instance::Instance;
-use crate::integrator::{Integrator, Rays, SceneDistance};
+use crate::integrator::{Integrator, Probe, Rays, SceneDistance};
 use crate::real::Scalar;
 use crate::sdf::Shape;
 use crate::stats::Counters;
@@ -125,15 +125,8 @@ impl<R: Scalar> SceneDistance<R> for CachedScene<R> {
     }
 
     #[inline]
-    fn nearest(
-        &self,
-        p: Vec3<R>,
-        _dir: Vec3<R>,
-        t: R,
-        _active: bool,
-        _leaving: R,
-        cache: &mut Cache<R>,
-    ) -> (R, R, u32) {
+    fn nearest(&self, at: &Probe<R>, cache: &mut Cache<R>) -> (R, R, u32) {
+        let (p, t) = (at.p, at.t);
         let all = self.objects.len() as u32;
         let id = |i: usize| if i == usize::MAX { R::of(-1.0) } else { R::of(i as f64) };
         if cache.valid {

@@ -6,7 +6,7 @@
 use super::{Engine, Job, Precision, render_by_bands};
 use crate::film::Image;
 use crate::instance::Instance;
-use crate::integrator::{Integrator, Rays, SceneDistance};
+use crate::integrator::{Integrator, Probe, Rays, SceneDistance};
 use crate::real::{Real, Scalar};
 use crate::scene::Scene;
 use crate::sdf::{Sdf, Shape};
@@ -45,10 +45,8 @@ fn render_in<R: Scalar>(job: &Job) -> (Image, Counters) {
 ///
 /// The point goes as three numbers, in registers, not as a `Vec3` behind a
 /// pointer: in f32 the callee read the caller's three 4-byte stores with
-/// one 8-byte load, which the CPU cannot forward from its store buffer, and
-/// the stall made the f32 baseline 2.1× slower than the f64 one (bench96
-/// 200x100, 1 thread: 5.6 s against 1.7 s; `perf annotate` put 14% of the
-/// samples on the load after it).
+/// one 8-byte load, which the CPU cannot forward from its store buffer
+/// (docs/benchmarks.md, "One integrator for every engine").
 trait ObjectSdf<R>: Send + Sync {
     fn distance(&self, x: R, y: R, z: R) -> R;
 }
@@ -95,7 +93,8 @@ impl<R: Scalar> SceneDistance<R> for ObjectList<R> {
 
     fn begin(&self, _rays: &Rays<R>, _from_camera: bool, _reach: f64, _scratch: &mut ()) {}
 
-    fn nearest(&self, p: Vec3<R>, _dir: Vec3<R>, _t: R, _active: bool, _leaving: R, _scratch: &mut ()) -> (R, R, u32) {
+    fn nearest(&self, at: &Probe<R>, _scratch: &mut ()) -> (R, R, u32) {
+        let p = at.p;
         let mut best = (R::of(f64::INFINITY), -1.0);
         for (i, o) in self.objects.iter().enumerate() {
             let d = o.distance(p.x, p.y, p.z);

@@ -1,19 +1,88 @@
-//! The two marches of the integrator: camera and reflection rays, which
-//! stop at the first surface, and shadow rays, which find how much of a
-//! light arrives.
+//! The marches of the integrator: camera and reflection rays, which stop
+//! at the first surface, and shadow rays, which find how much of a light
+//! arrives. Both are one loop, [`Integrator::walk`], that steps by the rule
+//! of [`crate::stepping`] and asks the engine's [`SceneDistance`] for the
+//! distance; what each kind of ray does with a step is a [`Visit`].
 //!
-//! Both step by the rule of [`crate::stepping`] and ask the engine's
-//! [`SceneDistance`] for the distance. Each is compiled once per packet
-//! type through [`isa::vectorized`], so that it runs with the vector
-//! instructions its lanes were made for (and is not inlined into one huge
-//! band function, which costs LLVM far more time than the parts do).
+//! The loop is compiled once per packet type and kind of ray through
+//! [`isa::vectorized`], so that it runs with the vector instructions its
+//! lanes were made for (and is not inlined into one huge band function,
+//! which costs LLVM far more time than the parts do).
 
-use super::{Integrator, March, Rays, SceneDistance, Tally};
+use super::{Integrator, March, Probe, Rays, SceneDistance, Tally};
 use crate::real::{Mask, Packet};
-use crate::settings::Shadows;
+use crate::shading::Shadows;
 use crate::simd::isa;
-use crate::stepping::Stepper;
+use crate::stepping::{Step, Stepper, Stepping};
 use crate::vector::Vec3;
+
+/// One march: its rays, the object they leave (−1: none; see
+/// [`SceneDistance::leaving`]), whether they start at the camera, how far
+/// beyond their segments they need the scene (see
+/// [`SceneDistance::begin`]), and their step rule.
+#[derive(Clone, Copy)]
+struct Segment<'s, L: Packet> {
+    rays: Rays<L>,
+    leaving: L,
+    from_camera: bool,
+    reach: f64,
+    stepping: &'s Stepping,
+}
+
+/// What a kind of ray does along its march.
+trait Visit<L: Packet> {
+    /// The lanes whose march goes on at `t` (besides those that hit).
+    fn within(&self, t: L) -> L::Mask;
+    /// Takes one step: the distance `dist` and nearest object found at `t`,
+    /// and the lanes `active` after it (those that hit are off).
+    fn step(&mut self, step: &Step<L::Mask>, dist: L, nearest: L, t: L, active: L::Mask);
+}
+
+/// Camera and reflection rays: the first hit, up to the maximum distance.
+struct FirstHit<L: Packet> {
+    max_t: L,
+    id: L,
+    hit: L::Mask,
+}
+
+impl<L: Packet> Visit<L> for FirstHit<L> {
+    #[inline(always)]
+    fn within(&self, t: L) -> L::Mask {
+        !t.gt(self.max_t)
+    }
+
+    #[inline(always)]
+    fn step(&mut self, step: &Step<L::Mask>, _dist: L, nearest: L, _t: L, _active: L::Mask) {
+        self.hit = self.hit | step.hit;
+        self.id = L::select(step.hit, nearest, self.id);
+    }
+}
+
+/// Shadow rays: 0 where they hit before the light, and with soft shadows
+/// Íñigo Quílez's penumbra, the least k·d/t over the points stepped to
+/// (past the start).
+struct Light<L: Packet> {
+    dist: L,
+    k: Option<L>,
+    vis: L,
+}
+
+impl<L: Packet> Visit<L> for Light<L> {
+    #[inline(always)]
+    fn within(&self, t: L) -> L::Mask {
+        t.lt(self.dist)
+    }
+
+    #[inline(always)]
+    fn step(&mut self, step: &Step<L::Mask>, dist: L, _nearest: L, t: L, active: L::Mask) {
+        let (zero, one) = (L::of(0.0), L::of(1.0));
+        self.vis = L::select(step.hit, zero, self.vis);
+        if let Some(k) = self.k {
+            let penumbra = active & !step.back & t.gt(zero);
+            self.vis = L::select(penumbra, self.vis.min(k * dist / L::select(penumbra, t, one)), self.vis);
+        }
+    }
+}
 
 impl<S> Integrator<'_, S> {
     /// Sphere tracing (Hart 1996) of the active lanes from `o` along `d`:
@@ -21,7 +90,7 @@ impl<S> Integrator<'_, S> {
     /// [`Settings::stepping`](crate::settings::Settings::stepping)) until it
     /// falls below epsilon, t exceeds the maximum distance, or the step
     /// budget runs out. `tally.steps` counts each lane's steps.
-    #[inline(never)]
+    #[inline(always)]
     pub(super) fn march<L: Packet>(
         &self,
         o: Vec3<L>,
@@ -34,65 +103,18 @@ impl<S> Integrator<'_, S> {
     where
         S: SceneDistance<L>,
     {
-        isa::vectorized::<L, _>(
-            #[inline(always)]
-            || self.march_in(o, d, active, leaving, from_camera, tally),
-        )
-    }
-
-    #[inline(always)]
-    fn march_in<L: Packet>(
-        &self,
-        o: Vec3<L>,
-        d: Vec3<L>,
-        mut active: L::Mask,
-        leaving: L,
-        from_camera: bool,
-        tally: &mut Tally<L, S::Scratch>,
-    ) -> March<L>
-    where
-        S: SceneDistance<L>,
-    {
-        let st = Stepper::<L>::new(&self.stepping, self.settings.epsilon);
         let max_t = L::of(self.settings.max_distance);
-        let (zero, one) = (L::of(0.0), L::of(1.0));
-        let scene = &self.distance;
-        let scratch = &mut *tally.scratch;
-        scene.begin(&Rays { o, d, t_max: max_t, active }, from_camera, 0.0, scratch);
-        let mut evals = zero;
-        let mut walk = st.start(o);
-        let mut t = zero;
-        let mut id = L::of(-1.0);
-        let mut hit = L::mask_from_fn(|_| false);
-        for _ in 0..self.settings.max_steps {
-            if !active.any() {
-                break;
-            }
-            let (dist, nearest, n) = scene.nearest(walk.point(&st, o, d), d, t, active, leaving, scratch);
-            tally.steps += L::select(active, one, zero);
-            tally.counters.lane_slots += L::LANES as u64;
-            evals += L::select(active, L::of(n as f64), zero);
-            let step = walk.advance(&st, d, dist, max_t, active);
-            hit = hit | step.hit;
-            id = L::select(step.hit, nearest, id);
-            active = active & !step.hit;
-            tally.stalls += L::select(step.stalled, one, zero);
-            if step.back.any() {
-                scene.rewind(scratch);
-            }
-            t = walk.t;
-            active = active & !t.gt(max_t);
-        }
-        tally.counters.sdf_evals += evals.sum() as u64;
-        tally.counters.rays_at_step_limit += L::count(active);
-        March { t, id, hit, at_limit: active }
+        let rays = Rays { o, d, t_max: max_t, active };
+        let segment = Segment { rays, leaving, from_camera, reach: 0.0, stepping: &self.stepping };
+        let mut first = FirstHit { max_t, id: L::of(-1.0), hit: L::mask_from_fn(|_| false) };
+        let (t, at_limit) = self.walk(&segment, &mut first, tally);
+        March { t, id: first.id, hit: first.hit, at_limit }
     }
 
     /// How much of a light at distance `dist` along unit `l` from `q`
     /// arrives, per active lane (1 = all): 0 where the shadow ray hits
-    /// something, and with soft shadows Íñigo Quílez's penumbra, the least
-    /// k·d/t over the points the ray steps to.
-    #[inline(never)]
+    /// something, and with soft shadows the penumbra of [`Light`].
+    #[inline(always)]
     pub(super) fn visibility<L: Packet>(
         &self,
         q: Vec3<L>,
@@ -105,33 +127,12 @@ impl<S> Integrator<'_, S> {
     where
         S: SceneDistance<L>,
     {
-        isa::vectorized::<L, _>(
-            #[inline(always)]
-            || self.visibility_in(q, l, dist, active, leaving, tally),
-        )
-    }
-
-    #[inline(always)]
-    fn visibility_in<L: Packet>(
-        &self,
-        q: Vec3<L>,
-        l: Vec3<L>,
-        dist: L,
-        mut active: L::Mask,
-        leaving: L,
-        tally: &mut Tally<L, S::Scratch>,
-    ) -> L
-    where
-        S: SceneDistance<L>,
-    {
-        let (zero, one) = (L::of(0.0), L::of(1.0));
         let k = match self.settings.shadows {
-            Shadows::None => return one,
+            Shadows::None => return L::of(1.0),
             Shadows::Hard => None,
             Shadows::Soft { k } => Some(k),
         };
         tally.counters.shadow_rays += L::count(active);
-        let st = Stepper::<L>::new(&self.shadow_stepping, self.settings.epsilon);
         // A soft shadow darkens by k·d/t wherever an object passes within
         // d < t/k of the ray, hit or not: every object within dist/k of the
         // segment counts.
@@ -139,39 +140,68 @@ impl<S> Integrator<'_, S> {
             Some(k) => (0..L::LANES).filter(|&i| L::mask_lane(active, i)).map(|i| dist.lane(i)).fold(0.0, f64::max) / k,
             None => 0.0,
         };
-        let k = k.map(L::of);
-        let scene = &self.distance;
-        let scratch = &mut *tally.scratch;
-        scene.begin(&Rays { o: q, d: l, t_max: dist, active }, false, reach, scratch);
-        let mut evals = zero;
-        let mut walk = st.start(q);
-        let mut t = zero;
-        let mut vis = one;
-        for _ in 0..self.settings.max_steps {
-            active = active & t.lt(dist);
-            if !active.any() {
-                break;
-            }
-            let (d, _, n) = scene.nearest(walk.point(&st, q, l), l, t, active, leaving, scratch);
-            tally.steps += L::select(active, one, zero);
-            tally.counters.lane_slots += L::LANES as u64;
-            evals += L::select(active, L::of(n as f64), zero);
-            let step = walk.advance(&st, l, d, dist, active);
-            vis = L::select(step.hit, zero, vis);
-            active = active & !step.hit;
-            if let Some(k) = k {
-                let penumbra = active & !step.back & t.gt(zero);
-                vis = L::select(penumbra, vis.min(k * d / L::select(penumbra, t, one)), vis);
-            }
-            tally.stalls += L::select(step.stalled, one, zero);
-            if step.back.any() {
-                scene.rewind(scratch);
-            }
-            t = walk.t;
-        }
-        tally.counters.sdf_evals += evals.sum() as u64;
-        tally.counters.rays_at_step_limit += L::count(active);
-        vis
+        let rays = Rays { o: q, d: l, t_max: dist, active };
+        let segment = Segment { rays, leaving, from_camera: false, reach, stepping: &self.shadow_stepping };
+        let mut light = Light { dist, k: k.map(L::of), vis: L::of(1.0) };
+        self.walk(&segment, &mut light, tally);
+        light.vis
+    }
+
+    /// The one march loop: steps the segment's rays by its rule until each
+    /// lane hits, leaves `visit`'s range or runs out of steps, and returns
+    /// where each lane stopped and which ran out of steps.
+    #[inline(never)]
+    fn walk<L: Packet, V: Visit<L>>(
+        &self,
+        seg: &Segment<L>,
+        visit: &mut V,
+        tally: &mut Tally<L, S::Scratch>,
+    ) -> (L, L::Mask)
+    where
+        S: SceneDistance<L>,
+    {
+        // The body runs inside `isa::vectorized`, compiled with the packet's
+        // instruction set.
+        isa::vectorized::<L, _>(
+            #[inline(always)]
+            || {
+                let Segment { rays, leaving, from_camera, reach, stepping } = *seg;
+                let Rays { o, d, t_max, mut active } = rays;
+                let st = Stepper::<L>::new(stepping, self.settings.epsilon);
+                let (zero, one) = (L::of(0.0), L::of(1.0));
+                let scene = &self.distance;
+                let scratch = &mut *tally.scratch;
+                scene.begin(&rays, from_camera, reach, scratch);
+                let mut evals = zero;
+                let mut walk = st.start(o);
+                let mut t = zero;
+                for _ in 0..self.settings.max_steps {
+                    active = active & visit.within(t);
+                    if !active.any() {
+                        break;
+                    }
+                    let at = Probe { p: walk.point(&st, o, d), dir: d, t, active, leaving };
+                    let (dist, nearest, n) = scene.nearest(&at, scratch);
+                    tally.steps += L::select(active, one, zero);
+                    tally.counters.lane_slots += L::LANES as u64;
+                    evals += L::select(active, L::of(n as f64), zero);
+                    let step = walk.advance(&st, d, dist, t_max, active);
+                    active = active & !step.hit;
+                    visit.step(&step, dist, nearest, t, active);
+                    tally.stalls += L::select(step.stalled, one, zero);
+                    if step.back.any() {
+                        scene.rewind(scratch);
+                    }
+                    t = walk.t;
+                }
+                // A lane whose last step took it past its range is done, not out of
+                // steps.
+                active = active & visit.within(t);
+                tally.counters.sdf_evals += evals.sum() as u64;
+                tally.counters.rays_at_step_limit += L::count(active);
+                (t, active)
+            },
+        )
     }
 }
 
@@ -193,7 +223,7 @@ mod tests {
         type Scratch = ();
         fn scratch(&self) {}
         fn begin(&self, _: &Rays<f64>, _: bool, _: f64, _: &mut ()) {}
-        fn nearest(&self, _: Vec3<f64>, _: Vec3<f64>, _: f64, _: bool, _: f64, _: &mut ()) -> (f64, f64, u32) {
+        fn nearest(&self, _: &Probe<f64>, _: &mut ()) -> (f64, f64, u32) {
             (self.h, 0.0, 1)
         }
         fn object(&self, _: usize, _: Vec3<f64>) -> f64 {

@@ -67,20 +67,10 @@ pub trait SceneDistance<L: Packet>: Sync {
     /// shadows darken near misses; 0 otherwise).
     fn begin(&self, rays: &Rays<L>, from_camera: bool, reach: f64, scratch: &mut Self::Scratch);
 
-    /// Per lane, the distance to the scene at `p` (the active lanes'
-    /// points, at `t` along `dir`) and the nearest object's index (−1 for
-    /// none), and how many objects' SDFs that took for each active lane.
-    /// `leaving`: per lane, the object a secondary ray starts on and may
-    /// leave out (see [`leaving`](Self::leaving)), −1 for none.
-    fn nearest(
-        &self,
-        p: Vec3<L>,
-        dir: Vec3<L>,
-        t: L,
-        active: L::Mask,
-        leaving: L,
-        scratch: &mut Self::Scratch,
-    ) -> (L, L, u32);
+    /// Per lane, the distance to the scene at the probe's points and the
+    /// nearest object's index (−1 for none), and how many objects' SDFs
+    /// that took for each active lane.
+    fn nearest(&self, at: &Probe<L>, scratch: &mut Self::Scratch) -> (L, L, u32);
 
     /// A relaxed step overshot and some lane went back to an earlier t:
     /// whatever the scratch knows that holds only from the last t on must
@@ -108,6 +98,21 @@ pub struct Rays<L: Packet> {
     pub d: Vec3<L>,
     pub t_max: L,
     pub active: L::Mask,
+}
+
+/// Where a packet's rays are at one step of a march: what
+/// [`SceneDistance::nearest`] is asked about.
+#[derive(Clone, Copy)]
+pub struct Probe<L: Packet> {
+    /// The points, at `t` along the unit directions `dir`.
+    pub p: Vec3<L>,
+    pub dir: Vec3<L>,
+    pub t: L,
+    /// The lanes still marching.
+    pub active: L::Mask,
+    /// Per lane, the object a secondary ray starts on and may leave out
+    /// (see [`SceneDistance::leaving`]), −1 for none.
+    pub leaving: L,
 }
 
 /// How a packet march ended, per lane.

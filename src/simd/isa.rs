@@ -11,9 +11,9 @@
 
 #![allow(unsafe_code)]
 
-use super::lanes::Lanes;
+use super::lanes::{AVX2, AVX512, Lanes, PORTABLE};
 use crate::film::Pixel;
-use crate::real::Packet;
+use crate::real::{Packet, Target};
 use crate::stats::Counters;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -101,8 +101,8 @@ impl Isa {
     }
 }
 
-/// Runs `f` compiled with the instruction set that packets of `L` were made
-/// for (by their lane count: see [`Isa::lanes`]), if this CPU has it.
+/// Runs `f` compiled with the instruction set that packets of `L` are tagged
+/// with ([`Packet::TARGET`]), if this CPU has it.
 ///
 /// A generic function compiled on its own (not inlined) runs with the
 /// crate's baseline features only. Large pieces of a packet kernel (the
@@ -114,13 +114,14 @@ impl Isa {
 pub fn vectorized<L: Packet, R>(f: impl FnOnce() -> R) -> R {
     #[cfg(target_arch = "x86_64")]
     {
-        if L::LANES == packet_lanes(Kind::Avx512, L::LANE_BYTES) && Isa::detect().0 == Kind::Avx512 {
+        // Any code can make a value of a tagged type: the CPU is checked
+        // here too (the check is a cached load).
+        match L::TARGET {
             // SAFETY: the CPU has every feature the function enables.
-            return unsafe { with_avx512(f) };
-        }
-        if L::LANES == packet_lanes(Kind::Avx2, L::LANE_BYTES) && Isa::detect().0 != Kind::Portable {
+            Target::Avx512 if Isa::detect().0 == Kind::Avx512 => return unsafe { with_avx512(f) },
             // SAFETY: as above; AVX-512 CPUs also have AVX2 and FMA.
-            return unsafe { with_avx2(f) };
+            Target::Avx2 if Isa::detect().0 != Kind::Portable => return unsafe { with_avx2(f) },
+            _ => {}
         }
     }
     f()
@@ -160,13 +161,13 @@ pub trait BandKernel<L: Packet>: Sync {
 }
 
 /// The packet types of single-precision kernels, one per instruction set.
-type Avx512F32 = Lanes<f32, { packet_lanes(Kind::Avx512, 4) }>;
-type Avx2F32 = Lanes<f32, { packet_lanes(Kind::Avx2, 4) }>;
-type PortableF32 = Lanes<f32, { packet_lanes(Kind::Portable, 4) }>;
+type Avx512F32 = Lanes<f32, { packet_lanes(Kind::Avx512, 4) }, AVX512>;
+type Avx2F32 = Lanes<f32, { packet_lanes(Kind::Avx2, 4) }, AVX2>;
+type PortableF32 = Lanes<f32, { packet_lanes(Kind::Portable, 4) }, PORTABLE>;
 /// The packet types of double-precision kernels.
-type Avx512F64 = Lanes<f64, { packet_lanes(Kind::Avx512, 8) }>;
-type Avx2F64 = Lanes<f64, { packet_lanes(Kind::Avx2, 8) }>;
-type PortableF64 = Lanes<f64, { packet_lanes(Kind::Portable, 8) }>;
+type Avx512F64 = Lanes<f64, { packet_lanes(Kind::Avx512, 8) }, AVX512>;
+type Avx2F64 = Lanes<f64, { packet_lanes(Kind::Avx2, 8) }, AVX2>;
+type PortableF64 = Lanes<f64, { packet_lanes(Kind::Portable, 8) }, PORTABLE>;
 
 /// A kernel for every single-precision packet type.
 pub trait KernelsF32: BandKernel<Avx512F32> + BandKernel<Avx2F32> + BandKernel<PortableF32> {}

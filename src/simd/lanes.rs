@@ -10,13 +10,29 @@
 //! fused multiply-add), so a lane computes bit for bit what `f32`/`f64`
 //! compute: packet engines can agree exactly with the scalar ones.
 
-use crate::real::{Constant, Mask, Native, Packet, Real};
+use crate::real::{Constant, Mask, Native, Packet, Real, Target};
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
 
 /// N lanes of `T` (`f32` or `f64`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
-pub struct Lanes<T, const N: usize>(pub [T; N]);
+pub struct Lanes<T, const N: usize, const ISA: u8 = PORTABLE>(pub [T; N]);
+
+/// The instruction-set tag of [`Lanes`]: which of the kernels of
+/// `simd::isa` a packet type runs in. Part of the type, so that the ISA is
+/// never guessed from the lane count.
+pub const PORTABLE: u8 = 0;
+pub const AVX2: u8 = 1;
+pub const AVX512: u8 = 2;
+
+/// The [`Target`] of an instruction-set tag.
+const fn target(isa: u8) -> Target {
+    match isa {
+        AVX2 => Target::Avx2,
+        AVX512 => Target::Avx512,
+        _ => Target::Portable,
+    }
+}
 
 /// A lane mask: all bits set (−1) where true, 0 where false, in an integer as
 /// wide as the float lanes, which is what vector compares produce.
@@ -98,7 +114,7 @@ macro_rules! lanes_impl {
         lanes_impl!(@binop $t, Sub, sub, SubAssign, sub_assign, -);
         lanes_impl!(@binop $t, Mul, mul, MulAssign, mul_assign, *);
 
-        impl<const N: usize> Div for Lanes<$t, N> {
+        impl<const N: usize, const I: u8> Div for Lanes<$t, N, I> {
             type Output = Self;
             #[inline(always)]
             fn div(self, o: Self) -> Self {
@@ -107,7 +123,7 @@ macro_rules! lanes_impl {
             }
         }
 
-        impl<const N: usize> Neg for Lanes<$t, N> {
+        impl<const N: usize, const I: u8> Neg for Lanes<$t, N, I> {
             type Output = Self;
             #[inline(always)]
             fn neg(self) -> Self {
@@ -116,7 +132,7 @@ macro_rules! lanes_impl {
             }
         }
 
-        impl<const N: usize> Real for Lanes<$t, N> {
+        impl<const N: usize, const I: u8> Real for Lanes<$t, N, I> {
             type Mask = LaneMask<$m, N>;
             const UNIT_ROUNDOFF: f64 = <$t as Real>::UNIT_ROUNDOFF;
             #[inline(always)]
@@ -209,9 +225,9 @@ macro_rules! lanes_impl {
             }
         }
 
-        impl<const N: usize> Packet for Lanes<$t, N> {
-            const LANE_BYTES: usize = std::mem::size_of::<$t>();
+        impl<const N: usize, const I: u8> Packet for Lanes<$t, N, I> {
             const LANES: usize = N;
+            const TARGET: Target = target(I);
             #[inline(always)]
             fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
                 Lanes(lanewise(|i| f(i) as $t))
@@ -270,7 +286,7 @@ macro_rules! lanes_impl {
             }
         }
 
-        impl<const N: usize> Lanes<$t, N> {
+        impl<const N: usize, const I: u8> Lanes<$t, N, I> {
             #[inline(always)]
             fn map(self, f: impl Fn($t) -> $t) -> Self {
                 Lanes(std::array::from_fn(|i| f(self.0[i])))
@@ -278,7 +294,7 @@ macro_rules! lanes_impl {
         }
     };
     (@binop $t:ty, $tr:ident, $f:ident, $tra:ident, $fa:ident, $op:tt) => {
-        impl<const N: usize> $tr for Lanes<$t, N> {
+        impl<const N: usize, const I: u8> $tr for Lanes<$t, N, I> {
             type Output = Self;
             #[inline(always)]
             fn $f(self, o: Self) -> Self {
@@ -286,7 +302,7 @@ macro_rules! lanes_impl {
                 Lanes(std::array::from_fn(|i| self.0[i] $op o.0[i]))
             }
         }
-        impl<const N: usize> $tra for Lanes<$t, N> {
+        impl<const N: usize, const I: u8> $tra for Lanes<$t, N, I> {
             #[inline(always)]
             fn $fa(&mut self, o: Self) {
                 *self = *self $op o;

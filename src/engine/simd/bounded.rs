@@ -4,9 +4,9 @@
 //! are then bounded by what they can meet rather than by the distance to
 //! everything: longer (never into an object), so marches take fewer.
 
-use super::candidates::{CANDIDATES, Candidate, Candidates, NO_ENTRIES};
-use super::{Nearest, Prepared};
-use crate::integrator::{Rays, SceneDistance};
+use super::candidates::{Candidate, Candidates, NO_ENTRIES};
+use super::{Culler, Nearest, Prepared};
+use crate::integrator::{Probe, Rays};
 use crate::real::{Mask, Packet};
 use crate::settings::{Settings, Shadows};
 use crate::vector::Vec3;
@@ -61,25 +61,16 @@ impl<'p> Bounded<'p> {
     }
 }
 
-impl<L: Packet> SceneDistance<L> for Bounded<'_> {
-    type Scratch = Candidates;
-
-    fn scratch(&self) -> Candidates {
-        // Taken out of the thread-local rather than used inside `with`: a
-        // closure there would be compiled without the kernel's target
-        // features.
-        CANDIDATES.take()
-    }
-
-    fn give_back(&self, scratch: Candidates) {
-        CANDIDATES.set(scratch);
+impl Culler for Bounded<'_> {
+    fn scene(&self) -> &Prepared {
+        self.scene
     }
 
     /// Chooses the objects the packet `rays` evaluates: those whose bound
     /// some ray passes within the margin plus `reach` of, before it meets a
     /// wall.
     #[inline(always)]
-    fn begin(&self, rays: &Rays<L>, _from_camera: bool, reach: f64, c: &mut Candidates) {
+    fn begin<L: Packet>(&self, rays: &Rays<L>, reach: f64, c: &mut Candidates) {
         let scene = self.scene;
         let cull = Some(scene.margin + reach);
         let rays = &Rays { t_max: self.walled(rays), ..*rays };
@@ -110,7 +101,8 @@ impl<L: Packet> SceneDistance<L> for Bounded<'_> {
     /// than 1/255, in its penumbrae). With over-relaxed stepping a step can
     /// be ω times the distance, and so is the reach.
     #[inline(always)]
-    fn nearest(&self, p: Vec3<L>, _dir: Vec3<L>, t: L, active: L::Mask, leaving: L, c: &mut Candidates) -> (L, L, u32) {
+    fn nearest<L: Packet>(&self, at: &Probe<L>, c: &mut Candidates) -> (L, L, u32) {
+        let Probe { p, t, active, leaving, .. } = *at;
         let scene = self.scene;
         let bounded = self.steps;
         let mut near = Nearest::<L>::new();
@@ -162,15 +154,6 @@ impl<L: Packet> SceneDistance<L> for Bounded<'_> {
         (near.best, near.id, near.evaluated)
     }
 
-    fn rewind(&self, c: &mut Candidates) {
-        c.rewind();
-    }
-
-    #[inline(always)]
-    fn object(&self, id: usize, p: Vec3<L>) -> L {
-        self.scene.objects[id].distance(p)
-    }
-
     /// Per lane, the object a shadow or reflection ray from a hit leaves, if
     /// bounded steps may leave it out (see `nearest`); −1 for
     /// none.
@@ -184,7 +167,7 @@ impl<L: Packet> SceneDistance<L> for Bounded<'_> {
     /// normal at an edge of a box is a blend of the faces' normals, still
     /// a normal of a plane the box lies behind.
     #[inline(always)]
-    fn leaving(&self, id: L, hit: L::Mask) -> L {
+    fn leaving<L: Packet>(&self, id: L, hit: L::Mask) -> L {
         if !self.steps {
             return L::of(-1.0);
         }

@@ -4,9 +4,9 @@
 //! skips, it skips by a lower bound of the distance.
 
 use super::bounds::{Bound, Span, box_may_be_nearer, inlined};
-use super::candidates::{CANDIDATES, Candidate, Candidates, NO_ENTRIES};
-use super::{Nearest, Prepared};
-use crate::integrator::{Rays, SceneDistance};
+use super::candidates::{Candidate, Candidates, NO_ENTRIES};
+use super::{Culler, Nearest, Prepared};
+use crate::integrator::{Probe, Rays};
 use crate::real::{Mask, Packet};
 use crate::vector::Vec3;
 
@@ -15,22 +15,16 @@ pub(crate) struct Exact<'p> {
     pub(super) scene: &'p Prepared,
 }
 
-impl<L: Packet> SceneDistance<L> for Exact<'_> {
-    type Scratch = Candidates;
-
-    fn scratch(&self) -> Candidates {
-        CANDIDATES.take()
-    }
-
-    fn give_back(&self, scratch: Candidates) {
-        CANDIDATES.set(scratch);
+impl Culler for Exact<'_> {
+    fn scene(&self) -> &Prepared {
+        self.scene
     }
 
     /// Chooses the candidates: the objects whose bound some ray passes
     /// within the margin of. Exact steps evaluate whatever may be nearer,
     /// candidate or not: no reach or special case is needed.
     #[inline(always)]
-    fn begin(&self, rays: &Rays<L>, _from_camera: bool, _reach: f64, c: &mut Candidates) {
+    fn begin<L: Packet>(&self, rays: &Rays<L>, _reach: f64, c: &mut Candidates) {
         let scene = self.scene;
         // Exact steps evaluate whatever may be nearer, candidate or
         // not: no reach or special case is needed.
@@ -70,7 +64,8 @@ impl<L: Packet> SceneDistance<L> for Exact<'_> {
     /// Where a lane's distance is beyond the margin, the objects that are not
     /// candidates are searched too, through the hierarchy.
     #[inline(always)]
-    fn nearest(&self, p: Vec3<L>, dir: Vec3<L>, t: L, active: L::Mask, _leaving: L, c: &mut Candidates) -> (L, L, u32) {
+    fn nearest<L: Packet>(&self, at: &Probe<L>, c: &mut Candidates) -> (L, L, u32) {
+        let Probe { p, dir, t, active, .. } = *at;
         let scene = self.scene;
         let (inf, ninf) = (L::of(f64::INFINITY), L::of(f64::NEG_INFINITY));
         let first = L::select(active, t, inf).min_lane();
@@ -207,15 +202,6 @@ impl<L: Packet> SceneDistance<L> for Exact<'_> {
         }
         near.slot.store(&mut c.leads);
         (near.best, near.id, near.evaluated)
-    }
-
-    fn rewind(&self, c: &mut Candidates) {
-        c.rewind();
-    }
-
-    #[inline(always)]
-    fn object(&self, id: usize, p: Vec3<L>) -> L {
-        self.scene.objects[id].distance(p)
     }
 }
 

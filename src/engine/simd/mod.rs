@@ -11,7 +11,8 @@
 //!
 //! What this engine adds is how it answers the integrator's question, the
 //! distance to the scene for a packet's points: a culling strategy, each a
-//! [`SceneDistance`] over the same [`Prepared`] scene.
+//! [`Culler`] over the same [`Prepared`] scene, which [`Culled`] makes the
+//! integrator's [`SceneDistance`].
 //! - [`Unculled`] (`--culling off`): every object at every step.
 //! - [`Exact`](exact::Exact) (`exact`): skips an object only where a bound
 //!   proves it farther than the nearest; the distance is the full scene's.
@@ -38,7 +39,7 @@ use super::{Culling, Engine, Job, Precision, render_by_bands};
 use crate::bvh::Bvh;
 use crate::film::Image;
 use crate::instance::Instance;
-use crate::integrator::{Integrator, OFFSET_EPSILONS, Rays, SceneDistance};
+use crate::integrator::{Integrator, OFFSET_EPSILONS, Probe, Rays, SceneDistance};
 use crate::planes::{HalfSpace, PlaneTree};
 use crate::real::{Constant, Packet};
 use crate::scene::Scene;
@@ -49,6 +50,7 @@ use crate::stats::Counters;
 use crate::vector::Vec3;
 use bounded::Bounded;
 use bounds::Bound;
+use candidates::{CANDIDATES, Candidates};
 use exact::Exact;
 use glam::DVec3;
 
@@ -97,9 +99,9 @@ pub fn plane_culling(scene: &Scene) -> PlaneCulling {
 pub(crate) fn render_with(job: &Job, isa: Isa) -> (Image, Counters) {
     let prepared = Prepared::new(job.scene, job.settings, job.culling, job.specialize);
     match job.culling {
-        Culling::Off => run(job, isa, Unculled { scene: &prepared }),
-        Culling::Exact => run(job, isa, Exact { scene: &prepared }),
-        Culling::Bounded => run(job, isa, Bounded::new(&prepared, job.settings)),
+        Culling::Off => run(job, isa, Culled(Unculled { scene: &prepared })),
+        Culling::Exact => run(job, isa, Culled(Exact { scene: &prepared })),
+        Culling::Bounded => run(job, isa, Culled(Bounded::new(&prepared, job.settings))),
     }
 }
 
@@ -264,31 +266,93 @@ impl<L: Packet> Nearest<L> {
     }
 }
 
+/// A culling strategy: how a packet's march chooses the objects it may
+/// need ([`begin`](Self::begin)) and finds the distance among them at each
+/// step ([`nearest`](Self::nearest)), over the prepared scene. [`Culled`]
+/// makes one the integrator's [`SceneDistance`].
+pub(crate) trait Culler: Sync {
+    fn scene(&self) -> &Prepared;
+
+    /// Chooses the candidates of the march of `rays`, which need every
+    /// object within `reach` of their segments too (soft shadows).
+    fn begin<L: Packet>(&self, rays: &Rays<L>, reach: f64, c: &mut Candidates);
+
+    /// As [`SceneDistance::nearest`], from the candidates `c`.
+    fn nearest<L: Packet>(&self, at: &Probe<L>, c: &mut Candidates) -> (L, L, u32);
+
+    /// As [`SceneDistance::leaving`].
+    #[inline(always)]
+    fn leaving<L: Packet>(&self, _id: L, _hit: L::Mask) -> L {
+        L::of(-1.0)
+    }
+}
+
+/// A [`Culler`] as the integrator's scene distance, with the candidate
+/// lists of a thread as its scratch space.
+pub(crate) struct Culled<C>(C);
+
+impl<L: Packet, C: Culler> SceneDistance<L> for Culled<C> {
+    type Scratch = Candidates;
+
+    fn scratch(&self) -> Candidates {
+        // Taken out of the thread-local rather than used inside `with`: a
+        // closure there would be compiled without the kernel's target
+        // features.
+        CANDIDATES.take()
+    }
+
+    fn give_back(&self, scratch: Candidates) {
+        CANDIDATES.set(scratch);
+    }
+
+    #[inline(always)]
+    fn begin(&self, rays: &Rays<L>, _from_camera: bool, reach: f64, c: &mut Candidates) {
+        self.0.begin(rays, reach, c);
+    }
+
+    #[inline(always)]
+    fn nearest(&self, at: &Probe<L>, c: &mut Candidates) -> (L, L, u32) {
+        self.0.nearest(at, c)
+    }
+
+    /// Forgets every lower bound in t (see [`Candidates::rewind`]).
+    #[inline(always)]
+    fn rewind(&self, c: &mut Candidates) {
+        c.rewind();
+    }
+
+    #[inline(always)]
+    fn object(&self, id: usize, p: Vec3<L>) -> L {
+        self.0.scene().objects[id].distance(p)
+    }
+
+    #[inline(always)]
+    fn leaving(&self, id: L, hit: L::Mask) -> L {
+        self.0.leaving(id, hit)
+    }
+}
+
 /// `--culling off`: every object's distance at every step, in scene order.
 pub(crate) struct Unculled<'p> {
     scene: &'p Prepared,
 }
 
-impl<L: Packet> SceneDistance<L> for Unculled<'_> {
-    type Scratch = ();
-
-    fn scratch(&self) {}
-
-    #[inline(always)]
-    fn begin(&self, _rays: &Rays<L>, _from_camera: bool, _reach: f64, _scratch: &mut ()) {}
+impl Culler for Unculled<'_> {
+    fn scene(&self) -> &Prepared {
+        self.scene
+    }
 
     #[inline(always)]
-    fn nearest(&self, p: Vec3<L>, _dir: Vec3<L>, _t: L, _active: L::Mask, _leaving: L, _s: &mut ()) -> (L, L, u32) {
+    fn begin<L: Packet>(&self, _rays: &Rays<L>, _reach: f64, _c: &mut Candidates) {}
+
+    #[inline(always)]
+    fn nearest<L: Packet>(&self, at: &Probe<L>, _c: &mut Candidates) -> (L, L, u32) {
+        let p = at.p;
         let mut near = Nearest::<L>::new();
         for (i, o) in self.scene.objects.iter().enumerate() {
             near.offer(i as u32, i, o.distance(p));
         }
         (near.best, near.id, near.evaluated)
-    }
-
-    #[inline(always)]
-    fn object(&self, id: usize, p: Vec3<L>) -> L {
-        self.scene.objects[id].distance(p)
     }
 }
 
