@@ -9,9 +9,9 @@
 //! narrow as the level allows; it assumes nothing about the shape of the
 //! distribution (run times are skewed, with a long right tail).
 //!
-//! The binomial is summed by hand here rather than taken from `statrs`: it
-//! is ten lines, exact for any `n` (computed in log space), and keeps the
-//! dependency tree free of `nalgebra` and friends.
+//! The binomial's distribution function is `statrs`'s (the regularized
+//! incomplete beta function), built without its default features, which
+//! keeps `nalgebra` and `rand` out of the build.
 //!
 //! Below some `n` no `k` reaches the level (for 95 %: `n <= 5`, where even
 //! `[min, max]` covers only `1 - 2/2^n`); then the interval is `[min, max]`
@@ -45,17 +45,8 @@ pub fn median(xs: &[f64]) -> Option<f64> {
 
 /// `P(B <= j)` for `B ~ Binomial(n, 1/2)`.
 pub fn binomial_half_cdf(n: usize, j: usize) -> f64 {
-    if j >= n {
-        return 1.0;
-    }
-    // ln pmf(0) = -n ln 2; pmf(i + 1) = pmf(i) (n - i) / (i + 1).
-    let mut ln_pmf = -(n as f64) * std::f64::consts::LN_2;
-    let mut sum = ln_pmf.exp();
-    for i in 0..j {
-        ln_pmf += ((n - i) as f64).ln() - ((i + 1) as f64).ln();
-        sum += ln_pmf.exp();
-    }
-    sum.min(1.0)
+    use statrs::distribution::{Binomial, DiscreteCDF};
+    Binomial::new(0.5, n as u64).expect("1/2 is a probability").cdf(j as u64)
 }
 
 /// The 1-based ranks `(k, n + 1 - k)` of the order statistics that bound
@@ -135,8 +126,11 @@ mod tests {
         let (lo, hi, c) = median_ci_ranks(30, 0.95);
         assert_eq!((lo, hi), (10, 21));
         close(c, 1.0 - 2.0 * 22_964_087.0 / 1_073_741_824.0);
-        // Degenerate sizes.
-        assert_eq!(median_ci_ranks(1, 0.95), (1, 1, 0.0));
+        // Degenerate sizes (statrs's incomplete beta gives P(B <= 0) for
+        // n = 1 as 0.5 less 4.4e-16: a coverage of 8.9e-16, not 0).
+        let (lo, hi, c) = median_ci_ranks(1, 0.95);
+        assert_eq!((lo, hi), (1, 1));
+        close(c, 0.0);
         let (lo, hi, c) = median_ci_ranks(2, 0.95);
         assert_eq!((lo, hi), (1, 2));
         close(c, 0.5);
