@@ -26,8 +26,6 @@ impl Culler for Exact<'_> {
     #[inline(always)]
     fn begin<L: Packet>(&self, rays: &Rays<L>, _reach: f64, c: &mut Candidates) {
         let scene = self.scene;
-        // Exact steps evaluate whatever may be nearer, candidate or
-        // not: no reach or special case is needed.
         scene.fill(rays, Some(scene.margin), false, c);
         c.start(scene.objects.len());
         // Each record starts from the candidate's bound at the rays'
