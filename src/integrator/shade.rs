@@ -16,6 +16,9 @@ use crate::vector::Vec3;
 struct Surface<L: Packet> {
     p: Vec3<L>,
     n: Vec3<L>,
+    /// `p` lifted off the surface along `n` (the stepping rule's offset):
+    /// where shadow and reflection rays start.
+    lifted: Vec3<L>,
     d: Vec3<L>,
     id: L,
     hit: L::Mask,
@@ -86,7 +89,7 @@ impl<S> Integrator<'_, S> {
     where
         S: SceneDistance<L>,
     {
-        let Surface { p, n, d, id, hit } = *surface;
+        let Surface { p, n, lifted: q, d, id, hit } = *surface;
         let s = self.settings;
         let zero = L::of(0.0);
         let albedo = Vec3::new(
@@ -96,7 +99,6 @@ impl<S> Integrator<'_, S> {
         );
         let shininess = self.gather(id, hit, |m| m.shininess);
         let v = -d;
-        let q = p + n * Stepper::<L>::new(&self.stepping, s.epsilon).offset(p);
         let mut color = albedo * L::of(s.ambient);
         // Specialized, a zero specular term (and its power) is left out.
         let specular = (s.specular != 0.0 || !self.specialize).then(|| L::of(s.specular));
@@ -167,7 +169,8 @@ impl<S> Integrator<'_, S> {
             };
             let keep = first.is_none();
             if hit.any() {
-                let local = self.local(&Surface { p, n, d, id: m.id, hit }, tally);
+                let lifted = p + n * Stepper::<L>::new(&self.stepping, s.epsilon).offset(p);
+                let local = self.local(&Surface { p, n, lifted, d, id: m.id, hit }, tally);
                 let reflection = self.gather(m.id, hit, |mat| mat.reflection);
                 total = Vec3::select(hit, total + local * (throughput * (L::of(1.0) - reflection)), total);
                 throughput *= reflection;
@@ -176,7 +179,7 @@ impl<S> Integrator<'_, S> {
                 let reflects = if self.specialize { hit & reflection.gt(zero) } else { hit };
                 active = if depth < s.max_depth { reflects } else { L::mask_from_fn(|_| false) };
                 tally.counters.reflection_rays += L::count(active);
-                o = p + n * Stepper::<L>::new(&self.stepping, s.epsilon).offset(p);
+                o = lifted;
                 d = d.reflect(n);
                 leaving = self.distance.leaving(m.id, hit);
             } else {
