@@ -14,6 +14,8 @@ pub enum Error {
     Io { file: String, message: String },
     /// A command-line option is out of range or unknown.
     Usage { message: String },
+    /// The render was stopped before it finished (`render_cancellable`).
+    Cancelled,
 }
 
 impl Error {
@@ -41,6 +43,7 @@ impl fmt::Display for Error {
             }
             Error::Io { file, message } => write!(f, "{file}: {message}"),
             Error::Usage { message } => write!(f, "{message}"),
+            Error::Cancelled => write!(f, "the render was cancelled"),
         }
     }
 }

@@ -1,7 +1,10 @@
 //! The image a render produces: linear RGB plus the AOV layers.
 
-/// Everything recorded for one pixel.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Everything recorded for one pixel: ten `f32`s in the order of
+/// [`Pixel::CHANNELS`] (`repr(C)`, so that a film is one flat float array
+/// for [`Image::into_channels`]).
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
 pub struct Pixel {
     /// Linear radiance, the mean over the pixel's samples.
     pub rgb: [f32; 3],
@@ -22,6 +25,9 @@ pub struct Pixel {
 
 impl Pixel {
     pub const MISS_ID: f32 = -1.0;
+    /// The floats of a pixel, in memory order.
+    pub const CHANNELS: [&'static str; 10] =
+        ["r", "g", "b", "depth", "normal.x", "normal.y", "normal.z", "object_id", "steps", "stalls"];
 }
 
 impl Default for Pixel {
@@ -52,5 +58,44 @@ impl Image {
 
     pub fn pixel(&self, x: u32, y: u32) -> &Pixel {
         &self.pixels[y as usize * self.width as usize + x as usize]
+    }
+
+    /// The film as one row-major array of `height × width ×`
+    /// [`Pixel::CHANNELS`]`.len()` floats, without a copy: what the Python
+    /// API hands to numpy.
+    pub fn into_channels(self) -> Vec<f32> {
+        bytemuck::allocation::cast_vec(self.pixels)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The flat film has each pixel's fields in the order `CHANNELS` names,
+    /// pixels row by row, and is the pixels' own allocation.
+    #[test]
+    fn channels_are_the_pixels_in_the_documented_order() {
+        let mut image = Image::new(3, 2);
+        let p = Pixel {
+            rgb: [1.0, 2.0, 3.0],
+            depth: 4.0,
+            normal: [5.0, 6.0, 7.0],
+            object_id: 8.0,
+            steps: 9.0,
+            stalls: 10.0,
+        };
+        image.pixels[4] = p; // x = 1, y = 1
+        let address = image.pixels.as_ptr() as usize;
+        let floats = image.into_channels();
+        assert_eq!(floats.as_ptr() as usize, address, "no copy");
+        assert_eq!(floats.len(), 3 * 2 * Pixel::CHANNELS.len());
+        let at = 4 * Pixel::CHANNELS.len();
+        assert_eq!(&floats[at..at + 10], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]);
+        let channel = |name: &str| Pixel::CHANNELS.iter().position(|c| *c == name).unwrap();
+        assert_eq!(floats[at + channel("depth")], p.depth);
+        assert_eq!(floats[at + channel("object_id")], p.object_id);
+        assert_eq!(floats[at + channel("stalls")], p.stalls);
+        assert_eq!(floats[channel("object_id")], Pixel::MISS_ID);
     }
 }

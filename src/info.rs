@@ -155,6 +155,41 @@ fn specialization(scene: &Scene, counts: &[(&str, usize)], out: &mut String) {
     }
 }
 
+/// What [`describe`] says, as JSON: for `sphere info --json` and the Python
+/// API's `Scene.info()`.
+pub fn summary(scene: &Scene) -> serde_json::Value {
+    use serde_json::json;
+    let kinds: serde_json::Map<String, serde_json::Value> = KINDS
+        .iter()
+        .map(|&kind| (kind.to_string(), scene.objects.iter().filter(|o| o.shape.kind() == kind).count().into()))
+        .collect();
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for o in &scene.objects {
+        if let Some(r) = o.shape.bounding_radius() {
+            lo = lo.min(o.position - r);
+            hi = hi.max(o.position + r);
+        }
+    }
+    let bounds = if lo.x.is_finite() { json!({"min": lo.to_array(), "max": hi.to_array()}) } else { json!(null) };
+    let planes = crate::engine::plane_culling(scene);
+    let c = &scene.camera;
+    json!({
+        "objects": scene.objects.len(),
+        "kinds": kinds,
+        "lights": scene.lights.iter().map(|l| json!({
+            "position": l.position.to_array(),
+            "emission": l.emission.to_array(),
+        })).collect::<Vec<_>>(),
+        "camera": {"position": c.position.to_array(), "rotation": c.rotation.to_array(), "fov": c.fov},
+        "bounds": bounds,
+        "unbounded_planes": scene.objects.iter().filter(|o| o.shape.bounding_radius().is_none()).count(),
+        "reflective_objects": scene.objects.iter().filter(|o| o.material.reflection > 0.0).count(),
+        "rotated_objects": scene.objects.iter().filter(|o| o.rotation != DVec3::ZERO).count(),
+        "plane_culling": {"planes": planes.planes, "tree": planes.tree, "walls": planes.walls},
+        "settings": scene.settings.to_json(),
+    })
+}
+
 fn v(p: DVec3) -> String {
     format!("({}, {}, {})", p.x, p.y, p.z)
 }
@@ -182,4 +217,19 @@ pub fn cpu() -> String {
         features.join(", "),
         rayon::current_num_threads()
     )
+}
+
+/// The engines, as JSON: name, one-line summary, whether it takes a culling
+/// mode; the first is the default (`sphere engines --json`, Python's
+/// `sphere.engines()`).
+pub fn engines() -> serde_json::Value {
+    let mut all: Vec<_> = crate::engine::engines()
+        .iter()
+        .map(|e| serde_json::json!({"name": e.name(), "summary": e.summary(), "culls": e.culls()}))
+        .collect();
+    if let Some(i) = all.iter().position(|e| e["name"] == crate::engine::DEFAULT_ENGINE) {
+        let default = all.remove(i);
+        all.insert(0, default);
+    }
+    serde_json::Value::Array(all)
 }

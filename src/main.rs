@@ -36,6 +36,15 @@ enum Command {
         /// Print the instruction set the simd engine uses on this machine.
         #[arg(long)]
         cpu: bool,
+        /// Print the scene's description as JSON (the same figures).
+        #[arg(long, conflicts_with = "cpu")]
+        json: bool,
+    },
+    /// List the engines (the default first).
+    Engines {
+        /// As JSON: name, summary and whether it takes --culling.
+        #[arg(long)]
+        json: bool,
     },
     /// Time engines, precisions, thread counts, sizes and scenes in interleaved rounds.
     Bench(Box<bench_cli::BenchArgs>),
@@ -97,6 +106,9 @@ struct RenderArgs {
     /// Print render statistics.
     #[arg(long)]
     stats: bool,
+    /// Write the render statistics as JSON to FILE ("-": standard output).
+    #[arg(long, value_name = "FILE")]
+    stats_json: Option<PathBuf>,
     /// How the simd engine skips objects: "bounded" (default: also those a
     /// step cannot reach, so fewer steps; the image is that of "off" up to
     /// rounding), "exact" (only where a bound proves them farther than the
@@ -163,14 +175,26 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render(*args),
-        Command::Info { scene, cpu } => {
+        Command::Info { scene, cpu, json } => {
             if cpu {
                 print!("{}", sphere::info::cpu());
             }
             match scene {
+                Some(path) if json => Scene::load(&path).map(|s| println!("{:#}", sphere::info::summary(&s))),
                 Some(path) => Scene::load(&path).map(|s| print!("{}", sphere::info::describe(&s))),
                 None => Ok(()),
             }
+        }
+        Command::Engines { json } => {
+            let all = sphere::info::engines();
+            if json {
+                println!("{all:#}");
+            } else {
+                for e in all.as_array().expect("a list") {
+                    println!("{:<12} {}", e["name"].as_str().unwrap_or(""), e["summary"].as_str().unwrap_or(""));
+                }
+            }
+            Ok(())
         }
         Command::Bench(args) => bench_cli::run(*args),
         Command::Generate(args) => bench_cli::generate(args),
@@ -224,6 +248,20 @@ fn render(args: RenderArgs) -> Result<(), Error> {
         println!("engine: {} ({})", options.engine, options.precision.name());
         println!("image: {}x{}, spp {}x{}", settings.width, settings.height, settings.spp, settings.spp);
         println!("{}", render.stats.report(settings.width as u64 * settings.height as u64));
+    }
+    if let Some(path) = &args.stats_json {
+        let mut v = render.stats.to_json(settings.width as u64 * settings.height as u64);
+        v["engine"] = options.engine.clone().into();
+        v["precision"] = options.precision.name().into();
+        v["culling"] = options.culling.name().into();
+        v["settings"] = settings.to_json();
+        let text = format!("{v:#}\n");
+        if path.as_os_str() == "-" {
+            print!("{text}");
+        } else {
+            std::fs::write(path, text)
+                .map_err(|e| Error::Io { file: path.display().to_string(), message: e.to_string() })?;
+        }
     }
     eprintln!("wrote {} ({:.3} s)", out.display(), render.stats.wall_time.as_secs_f64());
     Ok(())

@@ -59,6 +59,43 @@ impl Default for Settings {
     }
 }
 
+impl Settings {
+    /// The settings as a JSON object: the keys of a scene's `render` block
+    /// (which [`crate::scene::settings_over`] reads back) plus the stepping
+    /// rule's fields, for `sphere info --json` and the Python API.
+    pub fn to_json(&self) -> serde_json::Value {
+        let mut v = serde_json::json!({
+            "width": self.width,
+            "height": self.height,
+            "spp": self.spp,
+            "max_depth": self.max_depth,
+            "shadows": match self.shadows {
+                Shadows::None => "none",
+                Shadows::Hard => "hard",
+                Shadows::Soft { .. } => "soft",
+            },
+            "falloff": self.falloff.name(),
+            "ambient": self.ambient,
+            "specular": self.specular,
+            "background": self.background,
+            "exposure": self.exposure,
+            "epsilon": self.epsilon,
+            "max_distance": self.max_distance,
+            "max_steps": self.max_steps,
+            "rotation_convention": self.rotation_convention.name(),
+            "stepping": self.stepping.name(),
+            "accumulate": self.stepping.accumulate,
+            "epsilon_floor": self.stepping.epsilon_floor,
+            "min_step": self.stepping.min_step,
+            "relaxation": self.stepping.relaxation,
+        });
+        if let Shadows::Soft { k } = self.shadows {
+            v["soft_k"] = k.into();
+        }
+        v
+    }
+}
+
 /// Limits on settings, shared by the scene loader and the command line.
 pub mod limits {
     /// Largest width or height.

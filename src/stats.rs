@@ -101,6 +101,31 @@ impl Stats {
         ) + &self.flops_report(pixels)
     }
 
+    /// The same figures as [`Stats::report`], machine-readable: for
+    /// `sphere render --stats-json` and the Python API's `Render.stats`.
+    /// Times in seconds; `lane_occupancy` is a fraction (null when no
+    /// packet step ran); `flops` is null unless counted.
+    pub fn to_json(&self, pixels: u64) -> serde_json::Value {
+        let c = &self.counters;
+        serde_json::json!({
+            "wall_time": self.wall_time.as_secs_f64(),
+            "threads": self.threads,
+            "pixels": pixels,
+            "rays": c.rays(),
+            "primary_rays": c.primary_rays,
+            "shadow_rays": c.shadow_rays,
+            "reflection_rays": c.reflection_rays,
+            "steps": c.steps,
+            "lane_slots": c.lane_slots,
+            "lane_occupancy": if c.lane_slots == 0 { None } else { Some(c.steps as f64 / c.lane_slots as f64) },
+            "sdf_evals": c.sdf_evals,
+            "rays_at_step_limit": c.rays_at_step_limit,
+            "pixels_at_step_limit": c.pixels_at_step_limit,
+            "stalls": c.stalls,
+            "flops": if cfg!(feature = "flops") { Some(c.flops) } else { None },
+        })
+    }
+
     /// The flop lines of a counting build (nothing in a normal build). The
     /// time of a counting build is not the engine's, so no rate is given
     /// here: `tools/flops` divides by the normal build's time.

@@ -88,6 +88,55 @@ fn stats_report_the_work() {
     }
 }
 
+/// `--stats-json` writes the figures of `--stats` as JSON (to a file or to
+/// standard output with `-`), and they are the same render's.
+#[test]
+fn stats_json_has_the_figures_of_stats() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "tiny.json", SCENE);
+    let args = ["render", "tiny.json", "-o", "s.png", "--threads", "1", "--size", "20x10", "--precision", "f32"];
+    let out = sphere(&[&args[..], &["--stats-json", "s.json", "--stats"]].concat(), dir.path());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("s.json")).unwrap()).unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(v["primary_rays"], 200);
+    assert_eq!(v["pixels"], 200);
+    assert_eq!(v["threads"], 1);
+    assert_eq!(v["precision"], "f32");
+    assert_eq!(v["settings"]["width"], 20);
+    assert!(v["wall_time"].as_f64().unwrap() > 0.0);
+    let steps = v["steps"].as_u64().unwrap();
+    assert!(steps > 0 && text.contains(&format!("march steps: {steps} ")), "{steps} vs {text}");
+    let evals = v["sdf_evals"].as_u64().unwrap();
+    assert!(text.contains(&format!("sdf evaluations: {evals} ")), "{evals} vs {text}");
+    let out = sphere(&[&args[..], &["--stats-json", "-"]].concat(), dir.path());
+    let v2: serde_json::Value = serde_json::from_slice(&out.stdout).expect("standard output is the JSON alone");
+    assert_eq!(v2["steps"], v["steps"]);
+}
+
+/// `info --json` and `engines --json`: the machine-readable forms.
+#[test]
+fn info_and_engines_as_json() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "tiny.json", SCENE);
+    let out = sphere(&["info", "--json", "tiny.json"], dir.path());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["objects"], 2);
+    assert_eq!(v["kinds"]["sphere"], 1);
+    assert_eq!(v["kinds"]["plane"], 1);
+    assert_eq!(v["kinds"]["torus"], 0);
+    assert_eq!(v["unbounded_planes"], 1);
+    assert_eq!(v["bounds"]["min"], serde_json::json!([-1.0, -1.0, 5.0]));
+    assert_eq!(v["settings"]["width"], 32);
+    assert_eq!(v["settings"]["shadows"], "hard");
+    let out = sphere(&["engines", "--json"], dir.path());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let names: Vec<&str> = v.as_array().unwrap().iter().map(|e| e["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["simd", "baseline", "algorithmic"]);
+    assert_eq!(v[0]["culls"], true);
+}
+
 #[test]
 fn info_describes_the_scene() {
     let dir = tempfile::tempdir().unwrap();

@@ -191,3 +191,38 @@ fn camera_checks() {
     let e = error_of(&scene_with(OBJECT).replace(r#""fov": 30"#, r#""fov": -5"#));
     assert!(e.starts_with("test.json: camera.fov:"), "{e}");
 }
+
+/// `settings_over`: a `render` block applied over other settings (what the
+/// Python API's keyword arguments go through), with the checks and the
+/// messages of a scene file.
+#[test]
+fn settings_over_applies_a_render_block_to_other_settings() {
+    use serde_json::json;
+    use sphere::scene::settings_over;
+    use sphere::settings::Settings;
+    let soft = Settings { shadows: Shadows::Soft { k: 4.0 }, width: 320, ..Settings::default() };
+    // Keys not given keep the base's values; given ones replace them.
+    let s = settings_over(&soft, &json!({"height": 90, "epsilon": 1e-5}), "render()").unwrap();
+    assert_eq!((s.width, s.height, s.epsilon, s.shadows), (320, 90, 1e-5, Shadows::Soft { k: 4.0 }));
+    // soft_k alone changes the base's soft shadows; "soft" over soft keeps k.
+    assert_eq!(settings_over(&soft, &json!({"soft_k": 9}), "r").unwrap().shadows, Shadows::Soft { k: 9.0 });
+    assert_eq!(settings_over(&soft, &json!({"shadows": "soft"}), "r").unwrap().shadows, Shadows::Soft { k: 4.0 });
+    let hard = Settings::default();
+    let e = settings_over(&hard, &json!({"soft_k": 9}), "render()").unwrap_err().to_string();
+    assert_eq!(e, "render(): soft_k: only applies with \"shadows\": \"soft\"");
+    let e = settings_over(&hard, &json!({"epsilon": -1}), "render()").unwrap_err().to_string();
+    assert!(e.starts_with("render(): epsilon: must be > 0"), "{e}");
+    let e = settings_over(&hard, &json!({"spp": 0}), "render()").unwrap_err().to_string();
+    assert!(e.starts_with("render(): spp: "), "{e}");
+    let e = settings_over(&hard, &json!({"epsilom": 1}), "render()").unwrap_err().to_string();
+    assert!(e.starts_with("render(): epsilom: unknown field"), "{e}");
+    let e = settings_over(&hard, &json!([1]), "render()").unwrap_err().to_string();
+    assert!(e.contains("must be an object"), "{e}");
+    // What to_json writes of the render-block keys reads back to the same settings.
+    let round = settings_over(&hard, &json!({"shadows": "soft", "soft_k": 3, "falloff": "none"}), "r").unwrap();
+    let mut block = round.to_json();
+    for k in ["stepping", "accumulate", "epsilon_floor", "min_step", "relaxation"] {
+        block.as_object_mut().unwrap().remove(k);
+    }
+    assert_eq!(settings_over(&hard, &block, "r").unwrap(), round);
+}

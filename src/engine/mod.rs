@@ -14,7 +14,7 @@ use crate::scene::Scene;
 use crate::settings::Settings;
 use crate::stats::{Counters, Stats};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::time::Instant;
 
 pub use algorithmic::Algorithmic;
@@ -110,6 +110,8 @@ pub struct Job<'a> {
     pub specialize: bool,
     /// Called with the number of rows finished so far (from any thread).
     pub progress: &'a (dyn Fn(u32) + Sync),
+    /// Set (from any thread) to stop: bands not yet started are skipped.
+    pub cancel: &'a AtomicBool,
 }
 
 pub trait Engine: Sync {
@@ -189,6 +191,19 @@ pub fn render(
     options: &RenderOptions,
     progress: &(dyn Fn(u32) + Sync),
 ) -> Result<Render> {
+    render_cancellable(scene, settings, options, progress, &AtomicBool::new(false))
+}
+
+/// [`render`], stopped early when `cancel` is set (from another thread):
+/// the bands already started finish, the others are skipped, and the
+/// result is [`Error::Cancelled`]. What the Python API's Ctrl-C uses.
+pub fn render_cancellable(
+    scene: &Scene,
+    settings: &Settings,
+    options: &RenderOptions,
+    progress: &(dyn Fn(u32) + Sync),
+    cancel: &AtomicBool,
+) -> Result<Render> {
     let engine = by_name(&options.engine)?;
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = options.threads {
@@ -205,9 +220,13 @@ pub fn render(
         culling: options.culling,
         specialize: options.specialize,
         progress,
+        cancel,
     };
     let start = Instant::now();
     let (image, counters) = pool.install(|| engine.render(&job));
+    if cancel.load(Ordering::Relaxed) {
+        return Err(Error::Cancelled);
+    }
     let stats = Stats { counters, wall_time: start.elapsed(), threads: pool.current_num_threads() };
     Ok(Render { image, stats })
 }
@@ -230,6 +249,9 @@ where
         .with_max_len(1)
         .enumerate()
         .map(|(i, pixels)| {
+            if job.cancel.load(Ordering::Relaxed) {
+                return Counters::default();
+            }
             let mut c = fill(i as u32 * band, pixels);
             // This band's operations, counted on this thread (0 unless
             // built with the `flops` feature).

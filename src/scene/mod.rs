@@ -4,6 +4,8 @@
 pub mod generate;
 mod parse;
 
+pub use parse::settings_over;
+
 use crate::error::{Error, Result};
 use crate::sdf::Shape;
 use crate::settings::Settings;

@@ -28,7 +28,7 @@ pub(super) fn parse_scene(text: &str, file: &str) -> Result<Scene> {
     let lights = lights(&root)?;
     let objects = root.required("objects")?.array()?.iter().map(object).collect::<Result<Vec<_>>>()?;
     let settings = match root.get("render") {
-        Some(node) => render_settings(&node)?,
+        Some(node) => render_settings(&node, Settings::default())?,
         None => Settings::default(),
     };
     Ok(Scene { camera, lights, objects, settings })
@@ -217,7 +217,16 @@ fn mandelbulb(p: &Node) -> Result<Shape> {
     Ok(Shape::Mandelbulb(Mandelbulb { power, iterations, bailout }))
 }
 
-fn render_settings(node: &Node) -> Result<Settings> {
+/// `base` with the settings of a `render` block `value` (the scene format's
+/// keys, checked as in a scene file) applied over it: what the Python API's
+/// `render(scene, epsilon=...)` uses. Errors name `source` and the key.
+pub fn settings_over(base: &Settings, value: &Value, source: &str) -> Result<Settings> {
+    let node = Node { value, path: String::new(), file: source };
+    node.object()?;
+    render_settings(&node, base.clone())
+}
+
+fn render_settings(node: &Node, base: Settings) -> Result<Settings> {
     node.allow_only(&[
         "width",
         "height",
@@ -235,7 +244,7 @@ fn render_settings(node: &Node) -> Result<Settings> {
         "max_steps",
         "rotation_convention",
     ])?;
-    let mut s = Settings::default();
+    let mut s = base;
     let int = |key: &str, lo: u64, hi: u64, default: u32| -> Result<u32> {
         Ok(match node.get(key) {
             Some(n) => n.integer(lo, hi)? as u32,
@@ -259,12 +268,19 @@ fn render_settings(node: &Node) -> Result<Settings> {
         s.shadows = match n.string()? {
             "none" => Shadows::None,
             "hard" => Shadows::Hard,
-            "soft" => Shadows::Soft { k: soft_k.unwrap_or(DEFAULT_SOFT_K) },
+            // Soft over soft keeps the base's k.
+            "soft" => match s.shadows {
+                Shadows::Soft { k } => Shadows::Soft { k },
+                _ => Shadows::Soft { k: DEFAULT_SOFT_K },
+            },
             other => return Err(n.error(format!("unknown shadows {} (expected none, hard or soft)", quote(other)))),
         };
     }
-    if soft_k.is_some() && !matches!(s.shadows, Shadows::Soft { .. }) {
-        return Err(node.required("soft_k")?.error("only applies with \"shadows\": \"soft\""));
+    if let Some(k) = soft_k {
+        match &mut s.shadows {
+            Shadows::Soft { k: old } => *old = k,
+            _ => return Err(node.required("soft_k")?.error("only applies with \"shadows\": \"soft\"")),
+        }
     }
     if let Some(n) = node.get("falloff") {
         let name = n.string()?;

@@ -417,6 +417,7 @@ mod tests {
         let scene = Scene::load(&path).unwrap();
         // 37 columns: packets of every width end in a partial packet.
         let settings = Settings { width: 37, height: 21, spp: 3, ..scene.settings.clone() };
+        let never = std::sync::atomic::AtomicBool::new(false);
         let job = |precision, culling| Job {
             scene: &scene,
             settings: &settings,
@@ -424,6 +425,7 @@ mod tests {
             culling,
             specialize: true,
             progress: &|_| {},
+            cancel: &never,
         };
         let mut skipped = Vec::new();
         for precision in [Precision::F64, Precision::F32] {
