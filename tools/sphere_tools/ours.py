@@ -1,5 +1,6 @@
 """Running the `sphere` binary of this repository."""
 
+import json
 import os
 import re
 import subprocess
@@ -39,18 +40,39 @@ def render(scene, out, size=None, spp=None, shadows=None, engine="baseline", pre
 
 
 def engines() -> list[str]:
-    """Engine names, from the list at the end of `sphere render --help`."""
+    """Engine names, the default first: `sphere engines --json` of the binary (so that SPHERE_BIN may be an older
+    build). Binaries from before that command existed list their engines only at the end of `render --help`."""
+    proc = subprocess.run([str(binary()), "engines", "--json"], capture_output=True, text=True, check=False)
+    if proc.returncode == 0:
+        return [e["name"] for e in json.loads(proc.stdout)]
     text = subprocess.run([str(binary()), "render", "--help"], capture_output=True, text=True, check=True).stdout
     section = text.split("Engines:", 1)[1] if "Engines:" in text else ""
     return [m.group(1) for m in re.finditer(r"^\s{2}(\S+)\s", section, re.MULTILINE)] or ["baseline"]
+
+
+def info(scene) -> dict:
+    """`sphere info --json SCENE`: objects by kind, lights, camera, bounds and the scene's settings."""
+    proc = subprocess.run([str(binary()), "info", "--json", str(scene)], capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"sphere info --json {scene} failed ({proc.returncode}): {proc.stderr.strip()}")
+    return json.loads(proc.stdout)
 
 
 PRECISIONS = ["f64", "f32"]
 
 
 def sdf(scene, index: int, points, convention=None):
-    """Our SDF of object `index` of `scene` at points (n, 3), through `sphere sdf --format f64`."""
+    """Our SDF of object `index` of `scene` at points (n, 3): in the process through the Python API (`import
+    sphere`, docs/python.md) unless SPHERE_BIN names a binary, else through `sphere sdf --format f64`."""
     import numpy as np
+
+    if "SPHERE_BIN" not in os.environ:
+        try:
+            import sphere
+        except ImportError:
+            sphere = None
+        if sphere is not None:
+            return sphere.sdf(sphere.Scene.load(scene), index, points, rotation_convention=convention)
 
     cmd = [str(binary()), "sdf", str(scene), "--object", str(index), "--format", "f64"]
     if convention:

@@ -1,5 +1,5 @@
 """Run time against error: `sweep` renders scenes over a grid of settings (engine x culling x precision x stepping
-mode x epsilon x maximum steps x samples per pixel), times each with `sphere render --stats` (median of interleaved
+mode x epsilon x maximum steps x samples per pixel), times each with `sphere render --stats-json` (median of interleaved
 repetitions: every configuration once per round, so drift of the machine spreads over all of them), scores each
 image against the scene's Mitsuba reference (FLIP, PSNR, least silhouette IoU), marks the Pareto front of time
 against FLIP per scene, and writes a CSV and a plot.
@@ -11,7 +11,7 @@ noise is measured in the same run, as the spread of times among configurations t
 
 import csv
 import itertools
-import re
+import json
 import statistics
 import subprocess
 import tempfile
@@ -65,13 +65,9 @@ class Row:
 
 
 def _stats(text: str) -> dict:
-    """The `name: value` lines of `sphere render --stats` that the sweep uses."""
-    wall = re.search(r"^wall time: ([0-9.]+) s", text, re.MULTILINE)
-    steps = re.search(r"^march steps: (\d+)", text, re.MULTILINE)
-    stalls = re.search(r"^stalled steps[^:]*: (\d+)", text, re.MULTILINE)
-    if not (wall and steps and stalls):
-        raise RuntimeError(f"unexpected --stats output:\n{text}")
-    return {"seconds": float(wall.group(1)), "steps": int(steps.group(1)), "stalls": int(stalls.group(1))}
+    """What the sweep uses of `sphere render --stats-json -` (the render's own wall time, to the microsecond)."""
+    s = json.loads(text)
+    return {"seconds": float(s["wall_time"]), "steps": int(s["steps"]), "stalls": int(s["stalls"])}
 
 
 def render(scene_path: Path, entry: dict, c: Config, out: Path, threads: int | None) -> dict:
@@ -98,7 +94,8 @@ def render(scene_path: Path, entry: dict, c: Config, out: Path, threads: int | N
         str(c.max_steps),
         "--spp",
         str(c.spp),
-        "--stats",
+        "--stats-json",
+        "-",
     ]
     if threads:
         cmd += ["--threads", str(threads)]
@@ -282,15 +279,9 @@ def sweep(
 
 
 def _own_settings(scene_path: Path) -> dict:
-    """The epsilon and step budget a scene renders with by default (from `sphere info`)."""
-    text = subprocess.run(
-        [str(ours.binary()), "info", str(scene_path)], capture_output=True, text=True, check=True
-    ).stdout
-    eps = re.search(r"epsilon ([0-9.e+-]+)", text)
-    steps = re.search(r"max steps (\d+)", text)
-    if not (eps and steps):
-        raise RuntimeError(f"unexpected `sphere info` output:\n{text}")
-    return {"epsilon": float(eps.group(1).rstrip(",")), "max_steps": int(steps.group(1))}
+    """The epsilon and step budget a scene renders with by default (`sphere info --json`)."""
+    s = ours.info(scene_path)["settings"]
+    return {"epsilon": float(s["epsilon"]), "max_steps": int(s["max_steps"])}
 
 
 def read_csv(path: Path) -> list[Row]:
