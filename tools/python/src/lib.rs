@@ -84,90 +84,77 @@ impl Scene {
     }
 }
 
-/// How to render, beyond the settings.
-struct Options {
-    options: RenderOptions,
-    settings: sphere::Settings,
-}
-
-#[allow(clippy::too_many_arguments)]
-fn options(
-    scene: &Scene,
-    engine: &str,
-    precision: &str,
+/// How to render beyond the scene's settings, as the Python package sends
+/// it (JSON): the engine options, the stepping rule, and `settings`, a
+/// render block applied over the scene's own.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Request {
+    engine: String,
+    precision: String,
     threads: Option<usize>,
-    culling: Option<&str>,
+    culling: Option<String>,
     specialize: bool,
-    stepping: Option<&str>,
+    stepping: Option<String>,
     relaxation: Option<f64>,
     epsilon_floor: Option<bool>,
-    overrides: &str,
-) -> PyResult<Options> {
-    let bad = |arg: &str, got: &str, names: &[&str]| {
-        PyValueError::new_err(format!("{arg}: unknown {arg} '{got}' (expected one of: {})", names.join(", ")))
-    };
-    let names: Vec<&str> = engine::engines().iter().map(|e| e.name()).collect();
-    engine::by_name(engine).map_err(|_| bad("engine", engine, &names))?;
-    let precision = Precision::from_name(precision).ok_or_else(|| bad("precision", precision, &Precision::NAMES))?;
-    let culling = match culling {
-        None => Culling::DEFAULT,
-        Some(c) => Culling::from_name(c).ok_or_else(|| bad("culling", c, &Culling::NAMES))?,
-    };
-    if threads == Some(0) {
-        return Err(PyValueError::new_err("threads: must be at least 1, got 0"));
-    }
-    let overrides: serde_json::Value = serde_json::from_str(overrides)
-        .map_err(|e| PyRuntimeError::new_err(format!("internal error: settings are not JSON: {e}")))?;
-    let mut settings = sphere::scene::settings_over(&scene.scene.settings, &overrides, "render()").map_err(to_py)?;
-    if let Some(name) = stepping {
-        let presets: Vec<&str> = Stepping::PRESETS.iter().map(|(n, _)| *n).collect();
-        settings.stepping = Stepping::from_name(name).ok_or_else(|| bad("stepping", name, &presets))?;
-    }
-    if let Some(w) = relaxation {
-        settings.stepping.relaxation = w;
-    }
-    if let Some(floor) = epsilon_floor {
-        settings.stepping.epsilon_floor = floor;
-    }
-    settings.stepping.check().map_err(|e| PyValueError::new_err(format!("stepping/relaxation: {e}")))?;
-    let options = RenderOptions { engine: engine.to_string(), precision, threads, culling, specialize };
-    Ok(Options { options, settings })
+    settings: serde_json::Value,
 }
 
-/// Renders `scene`; returns the film (height × width × 10 float32, the
-/// channels of `Pixel`), the statistics and the settings used (JSON text).
+impl Request {
+    /// The library's options and settings, every argument checked; errors
+    /// name the argument.
+    fn options(&self, scene: &Scene) -> PyResult<(RenderOptions, sphere::Settings)> {
+        let bad = |arg: &str, got: &str, names: &[&str]| {
+            PyValueError::new_err(format!("{arg}: unknown {arg} '{got}' (expected one of: {})", names.join(", ")))
+        };
+        let names: Vec<&str> = engine::engines().iter().map(|e| e.name()).collect();
+        engine::by_name(&self.engine).map_err(|_| bad("engine", &self.engine, &names))?;
+        let precision = Precision::from_name(&self.precision)
+            .ok_or_else(|| bad("precision", &self.precision, &Precision::NAMES))?;
+        let culling = match &self.culling {
+            None => Culling::DEFAULT,
+            Some(c) => Culling::from_name(c).ok_or_else(|| bad("culling", c, &Culling::NAMES))?,
+        };
+        if self.threads == Some(0) {
+            return Err(PyValueError::new_err("threads: must be at least 1, got 0"));
+        }
+        let mut settings =
+            sphere::scene::settings_over(&scene.scene.settings, &self.settings, "render()").map_err(to_py)?;
+        if let Some(name) = &self.stepping {
+            let presets: Vec<&str> = Stepping::PRESETS.iter().map(|(n, _)| *n).collect();
+            settings.stepping = Stepping::from_name(name).ok_or_else(|| bad("stepping", name, &presets))?;
+        }
+        if let Some(w) = self.relaxation {
+            settings.stepping.relaxation = w;
+        }
+        if let Some(floor) = self.epsilon_floor {
+            settings.stepping.epsilon_floor = floor;
+        }
+        settings.stepping.check().map_err(|e| PyValueError::new_err(format!("stepping/relaxation: {e}")))?;
+        let options = RenderOptions {
+            engine: self.engine.clone(),
+            precision,
+            threads: self.threads,
+            culling,
+            specialize: self.specialize,
+        };
+        Ok((options, settings))
+    }
+}
+
+/// Renders `scene` as `request` (JSON, see [`Request`]) asks; returns the
+/// film (height × width × 10 float32, the channels of `Pixel`), the
+/// statistics and the settings used (JSON text).
 ///
 /// The render runs on its own thread while this one waits without the
 /// GIL, waking every 50 ms to let Python handle signals: Ctrl-C stops the
 /// render between bands and raises `KeyboardInterrupt`.
 #[pyfunction]
-#[pyo3(signature = (scene, engine, precision, threads, culling, specialize, stepping, relaxation, epsilon_floor, overrides))]
-#[allow(clippy::too_many_arguments)]
-fn render<'py>(
-    py: Python<'py>,
-    scene: &Scene,
-    engine: &str,
-    precision: &str,
-    threads: Option<usize>,
-    culling: Option<&str>,
-    specialize: bool,
-    stepping: Option<&str>,
-    relaxation: Option<f64>,
-    epsilon_floor: Option<bool>,
-    overrides: &str,
-) -> PyResult<(Bound<'py, PyArray3<f32>>, String, String)> {
-    let Options { options, settings } = options(
-        scene,
-        engine,
-        precision,
-        threads,
-        culling,
-        specialize,
-        stepping,
-        relaxation,
-        epsilon_floor,
-        overrides,
-    )?;
+fn render<'py>(py: Python<'py>, scene: &Scene, request: &str) -> PyResult<(Bound<'py, PyArray3<f32>>, String, String)> {
+    let request: Request = serde_json::from_str(request)
+        .map_err(|e| PyRuntimeError::new_err(format!("internal error: a malformed render request: {e}")))?;
+    let (options, settings) = request.options(scene)?;
     let cancel = AtomicBool::new(false);
     let mut interrupt = None;
     let result = std::thread::scope(|s| {

@@ -230,22 +230,22 @@ def render(
     for name, value in (("width", width), ("height", height), ("spp", spp)):
         if value is not None:
             overrides[name] = value
+    request = {
+        "engine": engine,
+        "precision": precision,
+        "threads": threads,
+        "culling": culling,
+        "specialize": specialize,
+        "stepping": stepping,
+        "relaxation": None if relaxation is None else float(relaxation),
+        "epsilon_floor": epsilon_floor,
+        "settings": overrides,
+    }
     try:
-        text = json.dumps(overrides, allow_nan=False)
+        text = json.dumps(request, allow_nan=False)
     except (TypeError, ValueError) as e:
         raise ValueError(f"settings: not expressible as JSON: {e}") from None
-    film, stats, used = _native.render(
-        scene._native,
-        engine,
-        precision,
-        threads,
-        culling,
-        specialize,
-        stepping,
-        None if relaxation is None else float(relaxation),
-        epsilon_floor,
-        text,
-    )
+    film, stats, used = _native.render(scene._native, text)
     return Render(film, json.loads(stats), json.loads(used))
 
 

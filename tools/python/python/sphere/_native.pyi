@@ -20,18 +20,7 @@ class Scene:
     def source(self) -> str: ...
     def __len__(self) -> int: ...
 
-def render(
-    scene: Scene,
-    engine: str,
-    precision: str,
-    threads: int | None,
-    culling: str | None,
-    specialize: bool,
-    stepping: str | None,
-    relaxation: float | None,
-    epsilon_floor: bool | None,
-    overrides: str,
-) -> tuple[npt.NDArray[np.float32], str, str]: ...
+def render(scene: Scene, request: str) -> tuple[npt.NDArray[np.float32], str, str]: ...
 def sdf(
     scene: Scene, index: int, points: npt.NDArray[np.float64], rotation_convention: str | None = None
 ) -> npt.NDArray[np.float64]: ...
