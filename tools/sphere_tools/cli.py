@@ -86,22 +86,21 @@ def summary(m: dict) -> str:
 
 def cmd_measure(args) -> int:
     """Our baseline f64 render of each scene against its reference, printed as MEASURED entries."""
-    import tempfile
-
-    from sphere_tools import metrics, ours, references, thresholds
+    from sphere_tools import exr, metrics, ours, references, thresholds
 
     manifest = references.load_manifest()
     names = args.scenes or sorted(manifest["scenes"])
     keys = list(next(iter(thresholds.MEASURED.values())))
-    with tempfile.TemporaryDirectory() as tmp:
-        for name in names:
-            entry = manifest["scenes"][name]
-            out = Path(tmp) / f"{name}.exr"
-            size = (entry["width"], entry["height"])
-            ours.render(REPO / entry["scene"], out, size=size, spp=entry["spp"], shadows=entry["shadows"])
-            m, _ = metrics.compare_files(out, references.REFERENCES / f"{name}.exr")
-            figures = ", ".join(f'"{k}": {float(f"{m[k]:.5g}")!r}' for k in keys)
-            print(f'    "{name}": {{{figures}}},')
+    renderer = ours.backend()
+    for name in names:
+        entry = manifest["scenes"][name]
+        size = (entry["width"], entry["height"])
+        r = renderer.render(
+            REPO / entry["scene"], size=size, spp=entry["spp"], shadows=entry["shadows"], engine="baseline"
+        )
+        m, _ = metrics.compare_channels(r.channels, exr.read(references.REFERENCES / f"{name}.exr"))
+        figures = ", ".join(f'"{k}": {float(f"{m[k]:.5g}")!r}' for k in keys)
+        print(f'    "{name}": {{{figures}}},')
     return 0
 
 
@@ -126,12 +125,11 @@ def cmd_track(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from sphere_tools import ours, sweep
+    from sphere_tools import sweep
 
     if args.from_csv:
         rows = sweep.read_csv(Path(args.from_csv))
     else:
-        ours.build()
         rows = sweep.sweep(
             scenes=args.scenes,
             engines=args.engines,

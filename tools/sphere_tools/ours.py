@@ -1,10 +1,13 @@
-"""Running the `sphere` binary of this repository."""
+"""Running `sphere`: in this process through its Python API (`import sphere`, docs/python.md), or as a binary
+(SPHERE_BIN, or an older commit's build, which the metrics over commits need)."""
 
 import json
 import os
 import re
 import subprocess
+import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
@@ -21,9 +24,11 @@ def build() -> None:
         subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "sphere"], cwd=REPO, check=True)
 
 
-def render(scene, out, size=None, spp=None, shadows=None, engine="baseline", precision="f64", extra=()) -> float:
-    """Renders `scene` to `out`; returns the wall time of the process in seconds."""
-    cmd = [str(binary()), "render", str(scene), "-o", str(out), "--engine", engine, "--precision", precision]
+def render(
+    scene, out, size=None, spp=None, shadows=None, engine="baseline", precision="f64", extra=(), program=None
+) -> float:
+    """Renders `scene` to `out` with the binary; returns the wall time of the process in seconds."""
+    cmd = [str(program or binary()), "render", str(scene), "-o", str(out), "--engine", engine, "--precision", precision]
     if size is not None:
         cmd += ["--size", f"{size[0]}x{size[1]}"]
     if spp is not None:
@@ -39,26 +44,144 @@ def render(scene, out, size=None, spp=None, shadows=None, engine="baseline", pre
     return elapsed
 
 
-def engines() -> list[str]:
+def engines(program=None) -> list[str]:
     """Engine names, the default first: `sphere engines --json` of the binary (so that SPHERE_BIN may be an older
     build). Binaries from before that command existed list their engines only at the end of `render --help`."""
-    proc = subprocess.run([str(binary()), "engines", "--json"], capture_output=True, text=True, check=False)
+    program = str(program or binary())
+    proc = subprocess.run([program, "engines", "--json"], capture_output=True, text=True, check=False)
     if proc.returncode == 0:
         return [e["name"] for e in json.loads(proc.stdout)]
-    text = subprocess.run([str(binary()), "render", "--help"], capture_output=True, text=True, check=True).stdout
+    text = subprocess.run([program, "render", "--help"], capture_output=True, text=True, check=True).stdout
     section = text.split("Engines:", 1)[1] if "Engines:" in text else ""
     return [m.group(1) for m in re.finditer(r"^\s{2}(\S+)\s", section, re.MULTILINE)] or ["baseline"]
 
 
-def info(scene) -> dict:
+def info(scene, program=None) -> dict:
     """`sphere info --json SCENE`: objects by kind, lights, camera, bounds and the scene's settings."""
-    proc = subprocess.run([str(binary()), "info", "--json", str(scene)], capture_output=True, text=True, check=False)
+    cmd = [str(program or binary()), "info", "--json", str(scene)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         raise RuntimeError(f"sphere info --json {scene} failed ({proc.returncode}): {proc.stderr.strip()}")
     return json.loads(proc.stdout)
 
 
 PRECISIONS = ["f64", "f32"]
+
+# The EXR channel names of `sphere render` (src/output.rs), in the order of the film's channels (`sphere.CHANNELS`).
+EXR_CHANNELS = ("R", "G", "B", "depth", "normal.X", "normal.Y", "normal.Z", "object_id", "steps", "stalls")
+
+
+@dataclass
+class Rendered:
+    """One render as the tools use it: the film by EXR channel name (float32, H x W, as `exr.read` gives them),
+    the render's statistics (what `render --stats-json` writes: wall_time, steps, stalls, ...) and the wall time
+    of the whole call in seconds (the process for a binary, the call for the module)."""
+
+    channels: dict
+    stats: dict
+    seconds: float
+
+
+# Render options beyond the scene's settings: the `sphere render` flag and the Python API's keyword of each.
+OPTIONS = {
+    "threads": ("--threads", "threads"),
+    "culling": ("--culling", "culling"),
+    "stepping": ("--stepping", "stepping"),
+    "epsilon": ("--epsilon", "epsilon"),
+    "max_steps": ("--max-steps", "max_steps"),
+}
+
+
+class Module:
+    """The renderer in this process: the `sphere` module that `./tools/test` (maturin) built from this checkout."""
+
+    def __init__(self, module):
+        self.module = module
+        # "g<12 hex digits>" with ".dirty" when built from uncommitted changes, or "unknown" (build.rs).
+        self.revision = module.__version__.rpartition("+")[2]
+
+    def check_built_from(self, commit: str) -> None:
+        """Raises unless the module was built from `commit` (a full hash): rows labelled with a commit must come
+        from its code."""
+        built = self.revision.removeprefix("g").removesuffix(".dirty")
+        if built == "unknown" or not commit.startswith(built):
+            raise RuntimeError(
+                f"the installed sphere module was built from {self.revision}, but this checkout is at "
+                f"{commit[:12]}: rebuild it (VIRTUAL_ENV=tools/.venv tools/.venv/bin/maturin develop --release "
+                "--manifest-path tools/python/Cargo.toml) or set SPHERE_BIN to a binary built from this checkout"
+            )
+
+    def __repr__(self) -> str:
+        return f"the sphere module {self.module.__version__}"
+
+    def engines(self) -> list[str]:
+        return [e["name"] for e in self.module.engines()]
+
+    def info(self, scene) -> dict:
+        return self.module.Scene.load(scene).info()
+
+    def render(self, scene, *, size=None, spp=None, shadows=None, engine="simd", precision="f64", **options):
+        unknown = set(options) - set(OPTIONS)
+        if unknown:
+            raise TypeError(f"unknown render options: {', '.join(sorted(unknown))}")
+        kw = {OPTIONS[k][1]: v for k, v in options.items() if v is not None}
+        if size is not None:
+            kw["width"], kw["height"] = size
+        if spp is not None:
+            kw["spp"] = spp
+        if shadows is not None:
+            kw["shadows"] = shadows
+        t0 = time.perf_counter()
+        r = self.module.render(self.module.Scene.load(scene), engine=engine, precision=precision, **kw)
+        seconds = time.perf_counter() - t0
+        channels = {name: r.film[..., i] for i, name in enumerate(EXR_CHANNELS)}
+        return Rendered(channels, r.stats, seconds)
+
+
+class Binary:
+    """A `sphere` binary run as a subprocess, writing an EXR that is read back."""
+
+    def __init__(self, path):
+        self.path = Path(path)
+
+    def __repr__(self) -> str:
+        return str(self.path)
+
+    def engines(self) -> list[str]:
+        return engines(self.path)
+
+    def info(self, scene) -> dict:
+        return info(scene, self.path)
+
+    def render(self, scene, *, size=None, spp=None, shadows=None, engine="simd", precision="f64", **options):
+        from sphere_tools import exr
+
+        extra = []
+        for key, value in options.items():
+            if key not in OPTIONS:
+                raise TypeError(f"unknown render option: {key}")
+            if value is not None:
+                extra += [OPTIONS[key][0], repr(value) if isinstance(value, float) else str(value)]
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "render.exr"
+            stats = Path(tmp) / "stats.json"
+            extra += ["--stats-json", str(stats)]
+            seconds = render(scene, out, size, spp, shadows, engine, precision, extra, program=self.path)
+            return Rendered(exr.read(out), json.loads(stats.read_text()), seconds)
+
+
+def backend():
+    """The module when this checkout's is installed and SPHERE_BIN is not set, else the binary (built first when
+    it is this repository's own target/release/sphere)."""
+    if "SPHERE_BIN" not in os.environ:
+        try:
+            import sphere
+        except ImportError:
+            sphere = None
+        if sphere is not None:
+            return Module(sphere)
+        build()
+    return Binary(binary())
 
 
 def sdf(scene, index: int, points, convention=None):

@@ -1,5 +1,5 @@
 """Run time against error: `sweep` renders scenes over a grid of settings (engine x culling x precision x stepping
-mode x epsilon x maximum steps x samples per pixel), times each with `sphere render --stats-json` (median of interleaved
+mode x epsilon x maximum steps x samples per pixel), times each by its own wall time (the `sphere` module's or `sphere render --stats-json`'s; median of interleaved
 repetitions: every configuration once per round, so drift of the machine spreads over all of them), scores each
 image against the scene's Mitsuba reference (FLIP, PSNR, least silhouette IoU), marks the Pareto front of time
 against FLIP per scene, and writes a CSV and a plot.
@@ -11,14 +11,11 @@ noise is measured in the same run, as the spread of times among configurations t
 
 import csv
 import itertools
-import json
 import statistics
-import subprocess
-import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from sphere_tools import metrics, ours, references
+from sphere_tools import exr, metrics, ours, references
 
 DEFAULT_STEPPING = "floor"
 DEFAULT_ENGINE = "simd"
@@ -64,45 +61,22 @@ class Row:
         return d
 
 
-def _stats(text: str) -> dict:
-    """What the sweep uses of `sphere render --stats-json -` (the render's own wall time, to the microsecond)."""
-    s = json.loads(text)
-    return {"seconds": float(s["wall_time"]), "steps": int(s["steps"]), "stalls": int(s["stalls"])}
-
-
-def render(scene_path: Path, entry: dict, c: Config, out: Path, threads: int | None) -> dict:
-    cmd = [
-        str(ours.binary()),
-        "render",
-        str(scene_path),
-        "-o",
-        str(out),
-        "--size",
-        f"{entry['width']}x{entry['height']}",
-        "--shadows",
-        entry["shadows"],
-        "--engine",
-        c.engine,
-        *(["--culling", c.culling] if c.culling != NO_CULLING else []),
-        "--precision",
-        c.precision,
-        "--stepping",
-        c.stepping,
-        "--epsilon",
-        repr(c.epsilon),
-        "--max-steps",
-        str(c.max_steps),
-        "--spp",
-        str(c.spp),
-        "--stats-json",
-        "-",
-    ]
-    if threads:
-        cmd += ["--threads", str(threads)]
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()}")
-    return _stats(proc.stdout)
+def render(renderer, scene_path: Path, entry: dict, c: Config, threads: int | None) -> ours.Rendered:
+    """One configuration of a sweep, with the renderer of `ours.backend()` (the module in this process, or a
+    binary); its stats carry the render's own wall time (to the microsecond), steps and stalls."""
+    return renderer.render(
+        scene_path,
+        size=(entry["width"], entry["height"]),
+        spp=c.spp,
+        shadows=entry["shadows"],
+        engine=c.engine,
+        precision=c.precision,
+        culling=None if c.culling == NO_CULLING else c.culling,
+        stepping=c.stepping,
+        epsilon=c.epsilon,
+        max_steps=c.max_steps,
+        threads=threads,
+    )
 
 
 def same_work(rows: list[Row]) -> list[list[Row]]:
@@ -211,16 +185,19 @@ def sweep(
     reps: int = 3,
     threads: int | None = None,
     log=print,
+    renderer=None,
 ) -> list[Row]:
-    """Renders every configuration `reps` times, interleaved, and scores the last image of each. The rows are not
-    yet judged: `pareto` marks the front, with the noise band of `noise_band`."""
+    """Renders every configuration `reps` times, interleaved, and scores the last image of each, with `renderer`
+    (default `ours.backend()`). The rows are not yet judged: `pareto` marks the front, with the noise band of
+    `noise_band`."""
+    renderer = renderer or ours.backend()
     manifest = references.load_manifest()
     configs = []
     for name in scenes:
         if name not in manifest["scenes"]:
             raise ValueError(f"no reference for scene '{name}' (known: {', '.join(sorted(manifest['scenes']))})")
         entry = manifest["scenes"][name]
-        own = _own_settings(references.REPO / entry["scene"])
+        own = _own_settings(renderer, references.REPO / entry["scene"])
         pairs = [(e, k) for e in engines for k in (cullings if e == DEFAULT_ENGINE else [NO_CULLING])]
         for (e, k), p, s, eps, n, spp in itertools.product(
             pairs,
@@ -238,8 +215,8 @@ def sweep(
             DEFAULT_CULLING,
             p,
             DEFAULT_STEPPING,
-            _own_settings(references.REPO / manifest["scenes"][name]["scene"])["epsilon"],
-            _own_settings(references.REPO / manifest["scenes"][name]["scene"])["max_steps"],
+            _own_settings(renderer, references.REPO / manifest["scenes"][name]["scene"])["epsilon"],
+            _own_settings(renderer, references.REPO / manifest["scenes"][name]["scene"])["max_steps"],
             manifest["scenes"][name]["spp"],
         )
         for name in scenes
@@ -247,17 +224,16 @@ def sweep(
     }
     times: dict[Config, list[float]] = {c: [] for c in configs}
     last: dict[Config, dict] = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for rep in range(reps):
-            for i, c in enumerate(configs):
-                entry = manifest["scenes"][c.scene]
-                out = Path(tmp) / f"{i}.exr"
-                st = render(references.REPO / entry["scene"], entry, c, out, threads)
-                times[c].append(st["seconds"])
-                if rep == reps - 1:
-                    m, _ = metrics.compare_files(out, references.REFERENCES / f"{c.scene}.exr")
-                    last[c] = {**st, **m}
-            log(f"round {rep + 1} of {reps}: {len(configs)} renders")
+    refs = {name: exr.read(references.REFERENCES / f"{name}.exr") for name in scenes}
+    for rep in range(reps):
+        for c in configs:
+            entry = manifest["scenes"][c.scene]
+            r = render(renderer, references.REPO / entry["scene"], entry, c, threads)
+            times[c].append(float(r.stats["wall_time"]))
+            if rep == reps - 1:
+                m, _ = metrics.compare_channels(r.channels, refs[c.scene])
+                last[c] = {"steps": int(r.stats["steps"]), "stalls": int(r.stats["stalls"]), **m}
+        log(f"round {rep + 1} of {reps}: {len(configs)} renders with {renderer}")
     rows = []
     for c in configs:
         m = last[c]
@@ -278,9 +254,9 @@ def sweep(
     return rows
 
 
-def _own_settings(scene_path: Path) -> dict:
+def _own_settings(renderer, scene_path: Path) -> dict:
     """The epsilon and step budget a scene renders with by default (`sphere info --json`)."""
-    s = ours.info(scene_path)["settings"]
+    s = renderer.info(scene_path)["settings"]
     return {"epsilon": float(s["epsilon"]), "max_steps": int(s["max_steps"])}
 
 

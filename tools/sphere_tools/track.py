@@ -3,10 +3,9 @@ reference/metrics.jsonl; `history` plots them and flags a regression of the newe
 
 import datetime
 import json
-import tempfile
 from pathlib import Path
 
-from sphere_tools import metrics, ours, references
+from sphere_tools import exr, metrics, ours, references
 
 METRICS_FILE = references.REFERENCES / "metrics.jsonl"
 
@@ -26,48 +25,55 @@ TOLERANCE = {
 }
 
 
-def track(scenes=None, engines=None, precisions=None, log=print, metrics_file=METRICS_FILE) -> list[dict]:
+def track(
+    scenes=None, engines=None, precisions=None, log=print, metrics_file=METRICS_FILE, renderer=None
+) -> list[dict]:
+    """Renders every scene with a reference in every engine and precision with `renderer` (default
+    `ours.backend()`: the module in this process, or SPHERE_BIN), scores it and appends a row per render."""
+    renderer = renderer or ours.backend()
     manifest = references.load_manifest()
     scenes = scenes or sorted(manifest["scenes"])
-    engines = engines or ours.engines()
+    engines = engines or renderer.engines()
     precisions = precisions or ours.PRECISIONS
     commit, dirty = ours.git_sha(), ours.git_dirty()
+    if isinstance(renderer, ours.Module):
+        renderer.check_built_from(commit)
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for name in scenes:
-            entry = manifest["scenes"][name]
-            for engine in engines:
-                for precision in precisions:
-                    out = Path(tmp) / f"{name}-{engine}-{precision}.exr"
-                    seconds = ours.render(
-                        references.REPO / entry["scene"],
-                        out,
-                        size=(entry["width"], entry["height"]),
-                        spp=entry["spp"],
-                        shadows=entry["shadows"],
-                        engine=engine,
-                        precision=precision,
-                    )
-                    m, _ = metrics.compare_files(out, references.REFERENCES / f"{name}.exr")
-                    row = {
-                        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-                        "commit": commit,
-                        "dirty": dirty,
-                        "scene": name,
-                        "engine": engine,
-                        "precision": precision,
-                        "width": entry["width"],
-                        "height": entry["height"],
-                        "spp": entry["spp"],
-                        "shadows": entry["shadows"],
-                        "render_seconds": round(seconds, 3),
-                        "reference_seconds": entry.get("seconds"),
-                        "metrics": m,
-                    }
-                    rows.append(row)
-                    with metrics_file.open("a") as f:
-                        f.write(json.dumps(row, sort_keys=True) + "\n")
-                    log(f"{commit[:10]} {name:13} {engine:12} {precision}: {seconds:6.2f} s  PSNR {m['psnr']:.2f}")
+    for name in scenes:
+        entry = manifest["scenes"][name]
+        reference = exr.read(references.REFERENCES / f"{name}.exr")
+        for engine in engines:
+            for precision in precisions:
+                r = renderer.render(
+                    references.REPO / entry["scene"],
+                    size=(entry["width"], entry["height"]),
+                    spp=entry["spp"],
+                    shadows=entry["shadows"],
+                    engine=engine,
+                    precision=precision,
+                )
+                seconds = r.seconds
+                m, _ = metrics.compare_channels(r.channels, reference)
+                row = {
+                    "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+                    "commit": commit,
+                    "dirty": dirty,
+                    "scene": name,
+                    "engine": engine,
+                    "precision": precision,
+                    "width": entry["width"],
+                    "height": entry["height"],
+                    "spp": entry["spp"],
+                    "shadows": entry["shadows"],
+                    "render_seconds": round(seconds, 3),
+                    "renderer": "module" if isinstance(renderer, ours.Module) else "binary",
+                    "reference_seconds": entry.get("seconds"),
+                    "metrics": m,
+                }
+                rows.append(row)
+                with metrics_file.open("a") as f:
+                    f.write(json.dumps(row, sort_keys=True) + "\n")
+                log(f"{commit[:10]} {name:13} {engine:12} {precision}: {seconds:6.2f} s  PSNR {m['psnr']:.2f}")
     return rows
 
 

@@ -168,6 +168,32 @@ def test_the_gil_is_released_during_a_render():
     assert during > 0.25 * rate * wall, (during, rate, wall)
 
 
+def test_two_renders_in_two_threads_overlap():
+    """A short render made in the main thread while a long one runs in another finishes first (with the GIL held
+    through a render, the main thread could not even wake up before the long render ended), and both images
+    equal the same renders made one at a time."""
+    scene = sphere.Scene.load(SHOWCASE)
+    long, short = {"width": 480, "height": 270, "spp": 2, "threads": 1}, {"width": 32, "height": 18, "threads": 1}
+    results, finished = {}, []
+    entered = threading.Event()
+
+    def run(name, kw):
+        if name == "long":
+            entered.set()
+        results[name] = sphere.render(scene, **kw)
+        finished.append(name)
+
+    t = threading.Thread(target=run, args=("long", long))
+    t.start()
+    entered.wait()
+    time.sleep(0.05)
+    run("short", short)
+    t.join()
+    assert finished == ["short", "long"], {k: r.stats["wall_time"] for k, r in results.items()}
+    for name, kw in (("long", long), ("short", short)):
+        np.testing.assert_array_equal(results[name].film, sphere.render(scene, **kw).film)
+
+
 def test_ctrl_c_stops_a_render_with_keyboard_interrupt():
     code = (
         "import sys, sphere\n"

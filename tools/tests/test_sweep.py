@@ -99,3 +99,33 @@ def test_a_small_sweep_of_the_sphere_scene(sphere_bin, tmp_path, capsys):
     verdicts = [line for line in text.splitlines() if " default " in line]
     assert verdicts == [line for line in text_again.splitlines() if " default " in line] and code_again == code
     assert code in (0, 1) and ("default f32" in text and "default f64" in text), text
+
+
+def test_the_module_and_the_binary_sweep_alike(sphere_bin):
+    """The sweep in this process (the `sphere` module) and through the binary: the same images, steps and stalls
+    (so the same scores), each timed by the render's own wall time."""
+    import sphere
+
+    from sphere_tools import ours
+
+    grid = {
+        "scenes": ["sphere"],
+        "engines": ["simd", "baseline"],
+        "cullings": ["bounded"],
+        "precisions": ["f32", "f64"],
+    }
+    grid.update(steppings=["floor"], epsilons=[1e-3], max_steps=None, spps=[1], reps=1, log=lambda _: None)
+    by_module = sweep.sweep(**grid, renderer=ours.Module(sphere))
+    by_binary = sweep.sweep(**grid, renderer=ours.Binary(sphere_bin))
+    assert len(by_module) == len(by_binary) == 4
+    for a, b in zip(by_module, by_binary):
+        assert a.config == b.config
+        assert (a.flip, a.psnr, a.iou_min, a.frac_gt1, a.steps, a.stalls) == (
+            b.flip,
+            b.psnr,
+            b.iou_min,
+            b.frac_gt1,
+            b.steps,
+            b.stalls,
+        )
+        assert a.steps > 0 and a.seconds > 0 and b.seconds > 0

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from sphere_tools import track
 
 
@@ -38,3 +40,32 @@ def test_committed_metrics_have_rows_for_every_reference(manifest):
     assert set(manifest["scenes"]) <= scenes
     for r in rows:
         assert {"date", "commit", "render_seconds", "metrics", "width", "height", "spp"} <= set(r)
+
+
+def test_track_in_the_process_and_through_the_binary_record_the_same_metrics(sphere_bin, tmp_path):
+    import sphere
+
+    from sphere_tools import ours
+
+    module = ours.Module(sphere)
+    commit = ours.git_sha()
+    if not commit.startswith(module.revision.removeprefix("g").removesuffix(".dirty")):
+        pytest.skip(f"the installed module ({module.revision}) is not built from this checkout ({commit[:12]})")
+    kinds = {"scenes": ["sphere", "plane"], "engines": ["simd"], "precisions": ["f32"], "log": lambda _: None}
+    a = track.track(**kinds, metrics_file=tmp_path / "a.jsonl", renderer=module)
+    b = track.track(**kinds, metrics_file=tmp_path / "b.jsonl", renderer=ours.Binary(sphere_bin))
+    assert [r["renderer"] for r in a + b] == ["module"] * 2 + ["binary"] * 2
+    assert [r["metrics"] for r in a] == [r["metrics"] for r in b]
+    assert [json.loads(line) for line in (tmp_path / "a.jsonl").read_text().splitlines()] == a
+
+
+def test_track_refuses_a_module_built_from_another_commit(tmp_path):
+    import sphere
+
+    from sphere_tools import ours
+
+    module = ours.Module(sphere)
+    module.revision = "g0123456789ab"
+    with pytest.raises(RuntimeError, match="built from g0123456789ab, but this checkout is at"):
+        track.track(scenes=["sphere"], metrics_file=tmp_path / "m.jsonl", renderer=module)
+    assert not (tmp_path / "m.jsonl").exists()
