@@ -8,6 +8,8 @@ from pathlib import Path
 from sphere_tools.ours import REPO
 
 REPORTS = REPO / "target" / "reference-report"
+# What `compare` writes into a report folder.
+REPORT_FILES = ["metrics.json", "index.html", "ours.png", "reference.png", "diff.png", "flip.png", "band.png"]
 
 
 def parse_size(text: str) -> tuple[int, int]:
@@ -51,8 +53,12 @@ def cmd_compare(args) -> int:
 
     ours, ref = Path(args.ours), Path(args.ref)
     out_dir = Path(args.out) if args.out else REPORTS / ours.stem
-    out_dir.mkdir(parents=True, exist_ok=True)
     m, maps = metrics.compare_files(ours, ref, args.exposure)
+    # A report folder holds one run: the files an earlier compare wrote there go first (an index.html of an
+    # earlier run would otherwise stand above this run's figures when this one has no --html).
+    for name in REPORT_FILES:
+        (out_dir / name).unlink(missing_ok=True)
+    out_dir.mkdir(parents=True, exist_ok=True)
     scene = args.scene or (ref.stem if ref.resolve().parent == (REPO / "reference") else None)
     failures = thresholds.check(scene, m) if scene in thresholds.THRESHOLDS else None
     m_out = dict(m, ours=str(ours), reference=str(ref), thresholds_scene=scene if failures is not None else None)
@@ -160,9 +166,57 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_history(args) -> int:
-    from sphere_tools import track
+    from sphere_tools import history, track
 
-    return track.history(Path(args.metrics), Path(args.plot), log=print)
+    return history.report(track.read_rows(args.metrics), args.plot or None, args.baseline, log=print)
+
+
+def cmd_backfill(args) -> int:
+    from sphere_tools import backfill
+
+    engines = args.engines if args.engines not in (["default"], ["all"]) else args.engines[0]
+    s = backfill.backfill(args.range, engines, args.precisions, args.scenes, args.limit, log=print)
+    print(
+        f"backfill: {s['recorded']} commits recorded (build {s['build_seconds']:.0f} s, renders "
+        f"{s['render_seconds']:.0f} s)" + (f"; {len(s['failed'])} did not build" if s["failed"] else "")
+    )
+    return 1 if s["failed"] else 0
+
+
+def cmd_moved(args) -> int:
+    from sphere_tools import backfill, history, track
+
+    h = history.build(track.read_rows(args.metrics))
+    k = (args.scene, args.engine, args.precision)
+    if k not in h.series:
+        known = ", ".join(sorted({"/".join(x) for x in h.series})) or "none"
+        sys.exit(f"moved: no recorded series {'/'.join(k)} (known: {known})")
+    found = history.first_moved(h, k, args.metric, args.since)
+    tol = history.TOLERANCE[args.metric]
+    if found is None:
+        print(f"{'/'.join(k)} {args.metric}: within {tol} of its first recorded value on every recorded commit")
+        return 0
+    print(
+        f"{'/'.join(k)} {args.metric} moved beyond {tol} at {found['commit'][:10]}: {found['value_since']:.6g} at "
+        f"{found['since'][:10]} -> {found['value']:.6g}"
+    )
+    gap = history.unrecorded_between(found["before"], found["commit"], backfill.candidates())
+    if gap:
+        print(
+            f"  {len(gap)} pixel-moving commits between {found['before'][:10]} and {found['commit'][:10]} are not "
+            f"recorded, so the move may be in one of them: tools/sphere-tools backfill {found['before'][:10]}.."
+            f"{found['commit'][:10]}"
+        )
+    else:
+        print(f"  the commit before it on record, {found['before'][:10]}, is its parent among pixel-moving commits")
+    return 0
+
+
+def cmd_gate(args) -> int:
+    from sphere_tools import history, ours, track
+
+    renderer = ours.backend()
+    return history.gate(renderer, track.read_rows(args.metrics), args.scenes, args.engine, args.precision)
 
 
 def cmd_heatmap(args) -> int:
@@ -298,15 +352,64 @@ def build_parser() -> argparse.ArgumentParser:
     hm.add_argument("-o", "--output", help="output PNG (default EXR-STEM.CHANNEL.png)")
     hm.set_defaults(func=cmd_heatmap)
 
-    h = sub.add_parser("history", help="plot metrics over commits; exit 1 on a regression")
+    metrics_file = str(REPO / "reference" / "metrics.jsonl")
+    h = sub.add_parser("history", help="metrics over commits in git order; exit 1 on a regression at the newest")
     h.description = (
-        "Plot each tracked metric over commits (PNG) and exit 1 if the newest commit's figure is worse than the "
-        "previous commit's for the same scene, engine and precision by more than the tolerance in track.py."
+        "Read the recorded metrics in git order (HEAD's ancestors, oldest first), list every step (a commit worse "
+        "than the one recorded before it) and drift (the newest worse than the best since the baseline) beyond "
+        "the tolerances of history.py, plot PSNR per scene relative to the baseline, and exit 1 if the newest "
+        "recorded commit has a step or drift."
     )
-    h.add_argument("--metrics", default=str(REPO / "reference" / "metrics.jsonl"), help="JSON lines file")
-    h.add_argument("--plot", default=str(REPORTS / "history.png"), help="output PNG")
+    h.add_argument("--metrics", default=metrics_file, help="JSON lines file (default reference/metrics.jsonl)")
+    h.add_argument("--plot", default=str(REPORTS / "history.png"), help="output PNG ('' for none)")
+    h.add_argument("--baseline", help="commit (full hash) to measure drift and plot changes from (default: first)")
     h.set_defaults(func=cmd_history)
+
+    b = sub.add_parser("backfill", help="build past commits and record their metrics")
+    b.description = (
+        "Build each pixel-moving commit (touching src/ or Cargo.*) of RANGE that has no clean rows yet, in one "
+        "reused worktree under target/backfill with one shared cargo target directory, and record its renders "
+        "of today's scenes against today's references. Resumes: recorded commits are skipped."
+    )
+    b.add_argument("range", nargs="?", help="git range such as A..B (default: from the reference tools to HEAD)")
+    b.add_argument("--engines", nargs="+", default=["default"], help="'default' (each build's first), 'all', or names")
+    b.add_argument("--precisions", nargs="+", help="precisions (default: f64)")
+    b.add_argument("--scenes", nargs="+", help="scene names (default: every scene with a reference)")
+    b.add_argument("--limit", type=int, help="record at most this many commits")
+    b.set_defaults(func=cmd_backfill)
+
+    mv = sub.add_parser("moved", help="the first commit where a figure moved beyond its tolerance")
+    mv.description = (
+        "Name the first recorded commit (git order) whose figure differs from the one at --since (default: the "
+        "first recorded) by more than its tolerance, with both values, and say whether unrecorded pixel-moving "
+        "commits lie before it."
+    )
+    mv.add_argument("--scene", required=True)
+    mv.add_argument("--engine", default="simd")
+    mv.add_argument("--precision", default="f64")
+    mv.add_argument("--metric", default="psnr", choices=sorted(history_tolerances()))
+    mv.add_argument("--since", help="full commit hash to start from")
+    mv.add_argument("--metrics", default=metrics_file, help="JSON lines file")
+    mv.set_defaults(func=cmd_moved)
+
+    g = sub.add_parser("gate", help="HEAD's default renders against the newest recorded commit; exit 1 if worse")
+    g.description = (
+        "Render every scene with a reference at HEAD (the module in this process, or SPHERE_BIN) with the default "
+        "engine in f64 and compare each figure with the newest recorded commit's; exit 1 with the figure, both "
+        "values and that commit when HEAD is worse beyond the tolerance."
+    )
+    g.add_argument("--scenes", nargs="+", help="scene names (default: every scene with a reference)")
+    g.add_argument("--engine", help="engine (default: the renderer's default)")
+    g.add_argument("--precision", default="f64")
+    g.add_argument("--metrics", default=metrics_file, help="JSON lines file")
+    g.set_defaults(func=cmd_gate)
     return p
+
+
+def history_tolerances() -> dict:
+    from sphere_tools import history
+
+    return history.TOLERANCE
 
 
 def main(argv=None) -> int:

@@ -28,7 +28,9 @@ def render(
     scene, out, size=None, spp=None, shadows=None, engine="baseline", precision="f64", extra=(), program=None
 ) -> float:
     """Renders `scene` to `out` with the binary; returns the wall time of the process in seconds."""
-    cmd = [str(program or binary()), "render", str(scene), "-o", str(out), "--engine", engine, "--precision", precision]
+    cmd = [str(program or binary()), "render", str(scene), "-o", str(out), "--engine", engine]
+    if precision != "f64":  # the default of every build, and older ones lack the flag
+        cmd += ["--precision", precision]
     if size is not None:
         cmd += ["--size", f"{size[0]}x{size[1]}"]
     if spp is not None:
@@ -139,13 +141,25 @@ class Module:
 
 
 class Binary:
-    """A `sphere` binary run as a subprocess, writing an EXR that is read back."""
+    """A `sphere` binary run as a subprocess, writing an EXR that is read back. An older build may lack flags of
+    today's CLI (`--stats-json` came with 8971719): `flags` says which `render` takes, and a render option the
+    binary lacks raises `Unsupported`."""
 
     def __init__(self, path):
         self.path = Path(path)
+        self._flags = None
 
     def __repr__(self) -> str:
         return str(self.path)
+
+    @property
+    def flags(self) -> set[str]:
+        """The long flags of `sphere render --help`."""
+        if self._flags is None:
+            cmd = [str(self.path), "render", "--help"]
+            text = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+            self._flags = set(re.findall(r"(--[a-z][a-z0-9-]*)", text))
+        return self._flags
 
     def engines(self) -> list[str]:
         return engines(self.path)
@@ -161,13 +175,22 @@ class Binary:
             if key not in OPTIONS:
                 raise TypeError(f"unknown render option: {key}")
             if value is not None:
+                if OPTIONS[key][0] not in self.flags:
+                    raise Unsupported(f"{self.path} has no {OPTIONS[key][0]}")
                 extra += [OPTIONS[key][0], repr(value) if isinstance(value, float) else str(value)]
+        if precision != "f64" and "--precision" not in self.flags:
+            raise Unsupported(f"{self.path} has no --precision (f64 only)")
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / "render.exr"
             stats = Path(tmp) / "stats.json"
-            extra += ["--stats-json", str(stats)]
+            if "--stats-json" in self.flags:
+                extra += ["--stats-json", str(stats)]
             seconds = render(scene, out, size, spp, shadows, engine, precision, extra, program=self.path)
-            return Rendered(exr.read(out), json.loads(stats.read_text()), seconds)
+            return Rendered(exr.read(out), json.loads(stats.read_text()) if stats.exists() else {}, seconds)
+
+
+class Unsupported(RuntimeError):
+    """A render option that this (older) binary does not have."""
 
 
 def backend():
@@ -215,7 +238,16 @@ def git_sha(short=False) -> str:
     return proc.stdout.strip() or "unknown"
 
 
+def git_commit_date(commit: str) -> str:
+    """The committer date of `commit`, ISO 8601."""
+    cmd = ["git", "show", "-s", "--format=%cI", commit]
+    proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, check=False)
+    return proc.stdout.strip() or "unknown"
+
+
 def git_dirty() -> bool:
-    cmd = ["git", "status", "--porcelain", "--untracked-files=no"]
+    """Uncommitted changes to tracked files, other than to the metrics history itself (reference/metrics.jsonl),
+    which recording metrics changes."""
+    cmd = ["git", "status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)reference/metrics.jsonl"]
     proc = subprocess.run(cmd, cwd=REPO, capture_output=True, check=False)
     return bool(proc.stdout.strip())

@@ -44,3 +44,9 @@ def test_compare_exit_code_follows_the_thresholds(sphere_bin, manifest, tmp_path
     ours.render(references.SCENES / "sphere.json", bad, size=size, spp=entry["spp"], shadows="none")
     assert cli.main(["compare", str(good), str(ref), "--out", str(tmp_path / "g")]) == 0
     assert cli.main(["compare", str(bad), str(ref), "--out", str(tmp_path / "b")]) == 1
+    # One report folder, two runs: the failing run without --html leaves no index.html of the passing one.
+    shared = tmp_path / "shared"
+    assert cli.main(["compare", str(good), str(ref), "--out", str(shared), "--html"]) == 0
+    assert cli.main(["compare", str(bad), str(ref), "--out", str(shared)]) == 1
+    assert not (shared / "index.html").exists()
+    assert json.loads((shared / "metrics.json").read_text())["psnr"] < 40

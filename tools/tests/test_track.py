@@ -1,36 +1,104 @@
 """Metrics over commits: the regression rule of `history`, and the committed metrics file."""
 
 import json
+import os
+from pathlib import Path
 
 import pytest
 
-from sphere_tools import track
+from sphere_tools import history, track
 
 
-def _row(commit, psnr, frac=0.001, scene="sphere"):
-    m = {name: 1.0 for name in track.TOLERANCE}
+def _row(commit, psnr, frac=0.001, scene="sphere", **extra):
+    m = dict.fromkeys(history.TOLERANCE, 1.0)
     m.update(psnr=psnr, interior_psnr=psnr, frac_gt1=frac, frac_gt8=frac, interior_frac_gt8=frac)
-    return {"commit": commit, "scene": scene, "engine": "baseline", "precision": "f64", "metrics": m}
+    return {"commit": commit, "scene": scene, "engine": "simd", "precision": "f64", "metrics": m, **extra}
 
 
-def test_regressions_beyond_the_tolerance_only():
-    rows = [_row("a", 40.0), _row("b", 40.0 - track.TOLERANCE["psnr"] / 2)]
-    assert track.regressions(rows) == []
-    rows = [_row("a", 40.0), _row("b", 39.0)]
-    problems = track.regressions(rows)
-    assert len(problems) == 2 and "psnr 40 at a -> 39 at b" in problems[0]
-    assert track.regressions([_row("a", 40.0), _row("b", 40.0, frac=0.01)])  # more pixels off
-    assert track.regressions([_row("a", 40.0), _row("b", 45.0)]) == []  # better is fine
-    assert track.regressions([_row("a", 40.0)]) == []  # nothing to compare
+def _problems(rows, order, baseline=None):
+    return [(p.kind, p.metric, p.commit) for p in history.problems(history.build(rows, order), baseline)]
+
+
+def test_steps_beyond_the_tolerance_only():
+    tol = history.TOLERANCE["psnr"]
+    assert _problems([_row("a", 40.0), _row("b", 40.0 - tol / 2)], ["a", "b"]) == []
+    assert ("step", "psnr", "b") in _problems([_row("a", 40.0), _row("b", 39.0)], ["a", "b"])
+    assert ("step", "frac_gt1", "b") in _problems([_row("a", 40.0), _row("b", 40.0, frac=0.01)], ["a", "b"])
+    assert _problems([_row("a", 40.0), _row("b", 45.0)], ["a", "b"]) == []  # better is fine
+    assert _problems([_row("a", 40.0)], ["a"]) == []  # nothing to compare
+
+
+def test_history_follows_git_order_not_the_order_of_the_file():
+    """A backfilled old commit appended last takes its place in the past: the real newest stays the newest."""
+    rows = [_row("b", 40.0), _row("c", 40.0), _row("a", 30.0)]  # a recorded last, but oldest
+    h = history.build(rows, ["a", "b", "c"])
+    assert h.commits == ["a", "b", "c"]
+    assert _problems(rows, ["a", "b", "c"]) == []  # 30 -> 40 is an improvement
+    rows.append(_row("z", 10.0))  # not an ancestor of HEAD
+    rows.append(_row("c", 10.0, dirty=True))  # a dirty tree
+    rows.append({"commit": "c", "scene": "sphere", "engine": "simd", "precision": "f64", "note": "no --precision"})
+    h = history.build(rows, ["a", "b", "c"])
+    assert h.commits == ["a", "b", "c"] and h.series[("sphere", "simd", "f64")]["c"]["psnr"] == 40.0
+    assert h.set_aside == {"not an ancestor of HEAD": 1, "dirty tree": 1, "no metrics": 1}
+
+
+def test_drift_fires_where_no_single_step_does():
+    tol = history.TOLERANCE["psnr"]
+    order = list("abcdef")
+    rows = [_row(c, 40.0 - i * 0.6 * tol) for i, c in enumerate(order)]  # 0.15 dB a commit
+    found = _problems(rows, order)
+    assert ("drift", "psnr", "f") in found and not [p for p in found if p[0] == "step"]
+    # From a later baseline the loss is within tolerance.
+    assert _problems(rows, order, baseline="e") == []
+
+
+def test_first_moved_names_the_commit_and_both_values():
+    order = list("abcde")
+    rows = [_row("a", 40.0), _row("b", 40.1), _row("c", 40.2), _row("d", 38.0), _row("e", 38.0)]
+    h = history.build(rows, order)
+    found = history.first_moved(h, ("sphere", "simd", "f64"), "psnr")
+    assert found == {"since": "a", "value_since": 40.0, "before": "c", "commit": "d", "value": 38.0}
+    assert history.first_moved(h, ("sphere", "simd", "f64"), "psnr", since="d") is None
 
 
 def test_history_exit_code_and_plot(tmp_path):
-    f = tmp_path / "m.jsonl"
-    f.write_text("".join(json.dumps(r) + "\n" for r in [_row("a", 40.0), _row("b", 30.0)]))
-    assert track.history(f, tmp_path / "h.png", log=print) == 1
-    assert (tmp_path / "h.png").stat().st_size > 0
-    f.write_text("".join(json.dumps(r) + "\n" for r in [_row("a", 40.0), _row("b", 41.0)]))
-    assert track.history(f, tmp_path / "h.png", log=print) == 0
+    order = ["a", "b", "c"]
+    torus = [_row(c, 40.0, scene="torus") for c in order]
+    lines = []
+    bad = [_row("a", 40.0), _row("b", 30.0), _row("c", 30.0), *torus]
+    # A step in the past is listed but does not fail: the newest commit is as good as the one before it...
+    assert history.report(bad, tmp_path / "h.png", log=lines.append, order=order) == 1  # ...but it drifted
+    assert any(line.startswith("past step sphere/simd/f64 psnr") for line in lines), lines
+    assert any(line.startswith("REGRESSION drift sphere/simd/f64 psnr") for line in lines), lines
+    assert (tmp_path / "h.png").read_bytes().startswith(b"\x89PNG")
+    assert history.report(bad, None, baseline="b", log=lines.append, order=order) == 0
+    assert history.report([_row("a", 40.0), _row("b", 41.0), *torus], None, log=lines.append, order=order) == 0
+
+
+def test_gate_fails_when_head_is_worse_than_the_newest_record(sphere_bin):
+    """The gate renders with the renderer it is given; records that claim a far better figure than the render
+    reaches make it fail, naming the figure and the commit, and records equal to a render of this build pass."""
+    from sphere_tools import ours
+
+    renderer = ours.Binary(sphere_bin)
+    order = history.git_order()
+    head = order[-1]
+    rows = track.track(
+        scenes=["sphere"],
+        engines=["simd"],
+        precisions=["f64"],
+        log=lambda _: None,
+        metrics_file=Path(os.devnull),
+        renderer=renderer,
+        commit=head,
+    )
+    lines = []
+    assert history.gate(renderer, rows, scenes=["sphere"], engine="simd", log=lines.append) == 0, lines
+    better = json.loads(json.dumps(rows))
+    better[0]["metrics"]["psnr"] += 1.0
+    lines = []
+    assert history.gate(renderer, better, scenes=["sphere"], engine="simd", log=lines.append) == 1
+    assert any("sphere/simd/f64 psnr" in line and f"at {head[:10]} (recorded)" in line for line in lines), lines
 
 
 def test_committed_metrics_have_rows_for_every_reference(manifest):
@@ -39,7 +107,9 @@ def test_committed_metrics_have_rows_for_every_reference(manifest):
     scenes = {r["scene"] for r in rows if r["engine"] == "baseline" and r["precision"] == "f64"}
     assert set(manifest["scenes"]) <= scenes
     for r in rows:
-        assert {"date", "commit", "render_seconds", "metrics", "width", "height", "spp"} <= set(r)
+        assert {"date", "commit", "width", "height", "spp"} <= set(r)
+        # A render an older build could not make is recorded with a note instead of metrics.
+        assert {"render_seconds", "metrics"} <= set(r) or r.get("note"), r
 
 
 def test_track_in_the_process_and_through_the_binary_record_the_same_metrics(sphere_bin, tmp_path):
