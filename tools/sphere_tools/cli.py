@@ -171,6 +171,14 @@ def cmd_history(args) -> int:
     return history.report(track.read_rows(args.metrics), args.plot or None, args.baseline, log=print)
 
 
+def cmd_dashboard(args) -> int:
+    from sphere_tools import dashboard, track
+
+    index = dashboard.write(track.read_rows(args.metrics), Path(args.output), args.baseline)
+    print(f"wrote {index} (serve it: python3 -m http.server -d {index.parent} -b 127.0.0.1)")
+    return 0
+
+
 def cmd_backfill(args) -> int:
     from sphere_tools import backfill
 
@@ -364,6 +372,18 @@ def build_parser() -> argparse.ArgumentParser:
     h.add_argument("--plot", default=str(REPORTS / "history.png"), help="output PNG ('' for none)")
     h.add_argument("--baseline", help="commit (full hash) to measure drift and plot changes from (default: first)")
     h.set_defaults(func=cmd_history)
+
+    d = sub.add_parser("dashboard", help="the metrics history as a static HTML site")
+    d.description = (
+        "Write a static site of the history: one panel per scene and figure relative to --baseline, engines and "
+        "precisions as lines, steps and drift marked, each point a link to its commit's page; render times too."
+    )
+    d.add_argument(
+        "-o", "--output", default=str(REPORTS / "dashboard"), help="folder (default target/reference-report)"
+    )
+    d.add_argument("--baseline", help="full commit hash the changes are measured from (default: the first recorded)")
+    d.add_argument("--metrics", default=metrics_file, help="JSON lines file")
+    d.set_defaults(func=cmd_dashboard)
 
     b = sub.add_parser("backfill", help="build past commits and record their metrics")
     b.description = (

@@ -238,6 +238,21 @@ def git_sha(short=False) -> str:
     return proc.stdout.strip() or "unknown"
 
 
+def machine() -> dict:
+    """What a row's time was measured on: CPU model, logical cores, host name."""
+    import platform
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "host": platform.node()}
+
+
 def git_commit_date(commit: str) -> str:
     """The committer date of `commit`, ISO 8601."""
     cmd = ["git", "show", "-s", "--format=%cI", commit]

@@ -37,6 +37,7 @@ def track(
     else:
         dirty = False
     committed = ours.git_commit_date(commit)
+    machine = ours.machine()
     rows = []
     for name in scenes:
         entry = manifest["scenes"][name]
@@ -57,6 +58,7 @@ def track(
                     "shadows": entry["shadows"],
                     "renderer": "module" if isinstance(renderer, ours.Module) else "binary",
                     "reference_seconds": entry.get("seconds"),
+                    "machine": machine,
                 }
                 try:
                     r = renderer.render(
