@@ -3,8 +3,11 @@
 import argparse
 import json
 import sys
+import traceback
 from pathlib import Path
 
+from sphere_tools import errors
+from sphere_tools.errors import UserError
 from sphere_tools.ours import REPO
 
 REPORTS = REPO / "target" / "reference-report"
@@ -28,17 +31,17 @@ def cmd_reference(args) -> int:
 
     if args.all:
         if args.scene or args.output:
-            sys.exit("reference --all takes no SCENE or -o: it writes reference/NAME.exr for every scenes/NAME.json")
+            raise UserError("--all takes no SCENE or -o: it writes reference/NAME.exr for every scenes/NAME.json")
         unknown = sorted(set(args.only or []) - set(references.scene_names()))
         if unknown:
-            sys.exit(f"reference --only: no such scene in scenes/: {', '.join(unknown)}")
+            raise UserError(f"--only: no such scene in scenes/: {', '.join(unknown)}")
         references.regenerate(args.only, size=args.size or references.SIZE, spp=args.spp or references.SPP)
         print(f"wrote {references.MANIFEST.relative_to(REPO)}")
         return 0
     if not args.scene:
-        sys.exit("reference: give a SCENE (or --all)")
-    scene = Path(args.scene)
-    out = Path(args.output or f"{scene.stem}.ref.exr")
+        raise UserError("give a SCENE (or --all)")
+    scene = errors.input_file(args.scene, "scene")
+    out = errors.output_path(args.output or f"{scene.stem}.ref.exr", "-o", (".exr",))
     entry = references.render_to(
         scene, out, args.size, args.spp, args.shadows, args.max_depth, args.rotation_convention, args.segments
     )
@@ -51,8 +54,8 @@ def cmd_reference(args) -> int:
 def cmd_compare(args) -> int:
     from sphere_tools import metrics, thresholds
 
-    ours, ref = Path(args.ours), Path(args.ref)
-    out_dir = Path(args.out) if args.out else REPORTS / ours.stem
+    ours, ref = errors.input_file(args.ours, "image"), errors.input_file(args.ref, "reference")
+    out_dir = errors.output_folder(args.out if args.out else REPORTS / ours.stem, "--out")
     m, maps = metrics.compare_files(ours, ref, args.exposure)
     # A report folder holds one run: the files an earlier compare wrote there go first (an index.html of an
     # earlier run would otherwise stand above this run's figures when this one has no --html).
@@ -113,6 +116,11 @@ def cmd_measure(args) -> int:
 def cmd_sdfcheck(args) -> int:
     from sphere_tools import sdfcheck
 
+    unknown = sorted(set(args.kinds or []) - set(sdfcheck.CONFIGS))
+    if unknown:
+        raise UserError(f"--kinds: no such kind: {', '.join(unknown)} (known: {', '.join(sdfcheck.CONFIGS)})")
+    if args.json:
+        errors.output_path(args.json, "--json", (".json",))
     report = sdfcheck.run(
         kinds=args.kinds, segments=args.segments, points=args.points, seed=args.seed, backend=args.backend, log=print
     )
@@ -133,8 +141,11 @@ def cmd_track(args) -> int:
 def cmd_sweep(args) -> int:
     from sphere_tools import sweep
 
+    csv_path = errors.output_path(args.output, "-o", (".csv",))
+    if args.plot:
+        errors.output_path(args.plot, "--plot", (".png",))
     if args.from_csv:
-        rows = sweep.read_csv(Path(args.from_csv))
+        rows = sweep.read_csv(errors.input_file(args.from_csv, "--from-csv"))
     else:
         rows = sweep.sweep(
             scenes=args.scenes,
@@ -152,7 +163,6 @@ def cmd_sweep(args) -> int:
     # Judged here, for a fresh sweep and a CSV read back alike.
     noise, where = sweep.noise_band(rows)
     sweep.pareto(rows, noise)
-    csv_path = Path(args.output)
     sweep.write_csv(rows, csv_path)
     print(f"wrote {csv_path} ({len(rows)} configurations)")
     if args.plot:
@@ -162,19 +172,28 @@ def cmd_sweep(args) -> int:
     lines = sweep.summary(rows, noise)
     for line in lines + sweep.equal_error_speedups(rows):
         print(line)
-    return 0 if all("NOT on the" not in line for line in lines) else 1
+    return errors.OK if all("NOT on the" not in line for line in lines) else errors.CHECKS_FAILED
+
+
+def _rows(path) -> list[dict]:
+    from sphere_tools import track
+
+    return track.read_rows(errors.input_file(path, "metrics file"))
 
 
 def cmd_history(args) -> int:
-    from sphere_tools import history, track
+    from sphere_tools import history
 
-    return history.report(track.read_rows(args.metrics), args.plot or None, args.baseline, log=print)
+    if args.plot:
+        errors.output_path(args.plot, "--plot", (".png",))
+    return history.report(_rows(args.metrics), args.plot or None, args.baseline, log=print)
 
 
 def cmd_dashboard(args) -> int:
-    from sphere_tools import dashboard, track
+    from sphere_tools import dashboard
 
-    index = dashboard.write(track.read_rows(args.metrics), Path(args.output), args.baseline)
+    out = errors.output_folder(args.output, "-o")
+    index = dashboard.write(_rows(args.metrics), out, args.baseline)
     print(f"wrote {index} (serve it: python3 -m http.server -d {index.parent} -b 127.0.0.1)")
     return 0
 
@@ -192,13 +211,13 @@ def cmd_backfill(args) -> int:
 
 
 def cmd_moved(args) -> int:
-    from sphere_tools import backfill, history, track
+    from sphere_tools import backfill, history
 
-    h = history.build(track.read_rows(args.metrics))
+    h = history.build(_rows(args.metrics))
     k = (args.scene, args.engine, args.precision)
     if k not in h.series:
         known = ", ".join(sorted({"/".join(x) for x in h.series})) or "none"
-        sys.exit(f"moved: no recorded series {'/'.join(k)} (known: {known})")
+        raise UserError(f"no recorded series {'/'.join(k)} (known: {known})")
     found = history.first_moved(h, k, args.metric, args.since)
     tol = history.TOLERANCE[args.metric]
     if found is None:
@@ -221,17 +240,19 @@ def cmd_moved(args) -> int:
 
 
 def cmd_gate(args) -> int:
-    from sphere_tools import history, ours, track
+    from sphere_tools import history, ours
 
-    renderer = ours.backend()
-    return history.gate(renderer, track.read_rows(args.metrics), args.scenes, args.engine, args.precision)
+    rows = _rows(args.metrics)
+    return history.gate(ours.backend(), rows, args.scenes, args.engine, args.precision)
 
 
 def cmd_heatmap(args) -> int:
     from . import heatmap
 
-    values = heatmap.layer(args.exr, args.channel)
-    out = args.output or str(Path(args.exr).with_suffix("")) + f".{args.channel}.png"
+    out = errors.output_path(
+        args.output or str(Path(args.exr).with_suffix("")) + f".{args.channel}.png", "-o", (".png",)
+    )
+    values = heatmap.layer(errors.input_file(args.exr, "image"), args.channel)
     s = heatmap.summary(values)
     heatmap.draw(values, out, f"{Path(args.exr).name}: {args.channel} (total {s['total']:.0f}, max {s['max']:.0f})")
     print(f"{args.channel}: {s['nonzero']} of {s['pixels']} pixels nonzero, total {s['total']:.0f}, max {s['max']:.0f}")
@@ -432,6 +453,36 @@ def history_tolerances() -> dict:
     return history.TOLERANCE
 
 
+def _user_errors() -> tuple:
+    """UserError, and the Python API's SceneError (a scene the renderer refuses, with its JSON path)."""
+    try:
+        import sphere
+
+        return UserError, sphere.SceneError
+    except ImportError:
+        return (UserError,)
+
+
 def main(argv=None) -> int:
+    """Runs one verb; exit codes as errors.py says: a user's mistake is one line on stderr and 2, a bug says
+    "internal error" and shows its traceback, with 101."""
     args = build_parser().parse_args(argv)
-    return args.func(args)
+    verb = f"sphere-tools {args.verb}"
+    try:
+        return args.func(args)
+    except _user_errors() as e:
+        print(f"{verb}: {e}", file=sys.stderr)
+    except FileNotFoundError as e:
+        print(f"{verb}: {e.filename}: no such file", file=sys.stderr)
+    except (PermissionError, IsADirectoryError, NotADirectoryError) as e:
+        print(f"{verb}: {e.filename}: {e.strerror}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print(f"{verb}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # noqa: BLE001 (anything else is a bug, not the user's doing)
+        print(
+            f"{verb}: internal error (a bug in sphere-tools; please report it with the traceback): {e}", file=sys.stderr
+        )
+        traceback.print_exc()
+        return errors.INTERNAL
+    return errors.BAD_INPUT

@@ -9,13 +9,14 @@ import numpy as np
 from matplotlib.colors import LogNorm
 
 from . import exr
+from .errors import UserError
 
 
 def layer(path, channel: str) -> np.ndarray:
     """The channel as float64 (H, W); a missing channel is an error naming those the file has."""
     channels = exr.read(path)
     if channel not in channels:
-        raise SystemExit(f"error: {path} has no channel {channel!r} (it has: {', '.join(sorted(channels))})")
+        raise UserError(f"{path} has no channel {channel!r} (it has: {', '.join(sorted(channels))})")
     return channels[channel].astype(np.float64)
 
 

@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from sphere_tools import exr
+from sphere_tools.errors import UserError
 
 PSNR_CAP = 100.0  # dB, reported for identical images (the true value is +inf, which JSON cannot hold)
 IOU_MIN_PIXELS = 100  # objects covering fewer pixels (union of both images) are listed but not in iou_min
@@ -60,7 +61,11 @@ def compare_channels(ours: dict, ref: dict, exposure: float = 1.0):
     from skimage.metrics import structural_similarity
 
     if ours["R"].shape != ref["R"].shape:
-        raise ValueError(f"image sizes differ: ours {ours['R'].shape[::-1]}, reference {ref['R'].shape[::-1]}")
+        (h, w), (rh, rw) = ours["R"].shape, ref["R"].shape
+        raise UserError(
+            f"image sizes differ: ours {w}x{h}, the reference {rw}x{rh}; render at the reference's size "
+            f"(sphere render ... --size {rw}x{rh}; reference/manifest.json has each reference's size and spp)"
+        )
     a = tonemap_bytes(exr.rgb(ours), exposure)
     b = tonemap_bytes(exr.rgb(ref), exposure)
     diff = np.abs(a.astype(np.int16) - b.astype(np.int16)).max(axis=-1)

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sphere_tools.errors import UserError
+
 DEFAULT_SETTINGS = {
     "width": 1000,
     "height": 500,
@@ -136,8 +138,26 @@ def parse_params(kind: str, params) -> dict:
 
 
 def load(path) -> Scene:
+    """The scene file at `path`. Malformed JSON or a missing field is a UserError naming the file (and the line
+    and column, or the field); the Rust parser's stricter checks are `sphere info`'s."""
     path = Path(path)
-    doc = json.loads(path.read_text())
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError:
+        raise UserError(f"{path}: not UTF-8 text (a scene is JSON)") from None
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise UserError(f"{path}:{e.lineno}:{e.colno}: malformed JSON: {e.msg}") from None
+    try:
+        return _from_doc(doc, path)
+    except KeyError as e:
+        raise UserError(f"{path}: missing field {e.args[0]!r}") from None
+    except (TypeError, ValueError, IndexError, AttributeError) as e:
+        raise UserError(f"{path}: not a scene of the format docs/scene-format.md describes ({e})") from None
+
+
+def _from_doc(doc, path: Path) -> Scene:
     cam = doc["camera"]
     lights_doc = doc["pointlights"] if "pointlights" in doc else [doc["pointlight"]]
     lights = [(vec(light["position"]), vec(light["emission"])) for light in lights_doc]

@@ -3,7 +3,6 @@
 import json
 
 import numpy as np
-import pytest
 
 from sphere_tools import cli, exr, ours
 
@@ -27,9 +26,9 @@ def test_heatmap_of_a_synthetic_layer(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "stalls: 3 of 12 pixels nonzero, total 60, max 30" in out, out
     assert (tmp_path / "x.stalls.png").read_bytes().startswith(b"\x89PNG")
-    with pytest.raises(SystemExit) as e:
-        cli.main(["heatmap", str(path), "--channel", "steps"])
-    assert "no channel 'steps'" in str(e.value) and "stalls" in str(e.value)
+    assert cli.main(["heatmap", str(path), "--channel", "steps"]) == 2
+    err = capsys.readouterr().err
+    assert "no channel 'steps'" in err and "stalls" in err and err.count("\n") == 1, err
 
 
 def test_heatmap_of_a_render_that_stalls(sphere_bin, tmp_path, capsys):
