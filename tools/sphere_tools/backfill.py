@@ -11,6 +11,7 @@ note in the rows it could not make.
 Candidates are the commits that can move pixels: those touching src/, Cargo.toml or Cargo.lock (a scene file's
 change moves no pixel here, since every commit renders today's scenes)."""
 
+import json
 import os
 import shutil
 import subprocess
@@ -42,11 +43,105 @@ def recorded(rows: list[dict]) -> set[str]:
     return {r["commit"] for r in rows if not r.get("dirty")}
 
 
-def build(commit: str, log=print) -> Path:
-    """The `sphere` binary of `commit`, built in the shared worktree unless target/backfill/bin has it."""
+def rust_tokens(text: str) -> list[str]:
+    """The tokens of Rust source without comments and whitespace: two files with the same tokens compile to the
+    same program (doc comments only feed rustdoc). Strings, raw strings and char literals stay whole."""
+    tokens, i, n = [], 0, len(text)
+    while i < n:
+        c = text[i]
+        if c.isspace():
+            i += 1
+        elif text.startswith("//", i):
+            j = text.find("\n", i)
+            i = n if j < 0 else j
+        elif text.startswith("/*", i):
+            depth, i = 1, i + 2
+            while i < n and depth:
+                if text.startswith("/*", i):
+                    depth, i = depth + 1, i + 2
+                elif text.startswith("*/", i):
+                    depth, i = depth - 1, i + 2
+                else:
+                    i += 1
+        elif c == '"':
+            j = i + 1
+            while j < n and text[j] != '"':
+                j += 2 if text[j] == "\\" else 1
+            tokens.append(text[i : j + 1])
+            i = j + 1
+        elif c == "'":
+            if i + 1 < n and text[i + 1] == "\\":  # an escaped char literal
+                j = text.find("'", i + 2)
+                j = n if j < 0 else j
+                tokens.append(text[i : j + 1])
+                i = j + 1
+            elif i + 2 < n and text[i + 2] == "'":  # a char literal
+                tokens.append(text[i : i + 3])
+                i += 3
+            else:  # a lifetime or label
+                tokens.append("'")
+                i += 1
+        elif c.isalnum() or c == "_":
+            j = i
+            while j < n and (text[j].isalnum() or text[j] == "_"):
+                j += 1
+            word = text[i:j]
+            hashes = 0
+            while j + hashes < n and text[j + hashes] == "#":
+                hashes += 1
+            if word in ("r", "br", "cr") and j + hashes < n and text[j + hashes] == '"':  # a raw string
+                end = text.find('"' + "#" * hashes, j + hashes + 1)
+                end = n if end < 0 else end + 1 + hashes
+                tokens.append(text[i:end])
+                i = end
+            else:
+                tokens.append(word)
+                i = j
+        else:
+            tokens.append(c)
+            i += 1
+    return tokens
+
+
+def source_key(commit: str) -> str:
+    """A hash of what the binary of `commit` is compiled from: the tokens of every .rs file under src/, and the
+    exact bytes of every other file under src/ and of Cargo.toml and Cargo.lock. Commits with equal keys differ
+    only in comments and layout, and build the same program."""
+    import hashlib
+
+    listing = git("ls-tree", "-r", commit, "--", "src", "Cargo.toml", "Cargo.lock").splitlines()
+    h = hashlib.sha256()
+    for line in sorted(listing, key=lambda entry: entry.split("\t", 1)[1]):
+        meta, path = line.split("\t", 1)
+        blob = subprocess.run(
+            ["git", "cat-file", "blob", meta.split()[2]], cwd=ours.REPO, capture_output=True, check=True
+        ).stdout
+        h.update(path.encode() + b"\0")
+        if path.endswith(".rs"):
+            h.update("\x1f".join(rust_tokens(blob.decode())).encode())
+        else:
+            h.update(blob)
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+# The optimisation level of backfill builds. Rust keeps IEEE semantics at every level (no fast-math, no fused
+# multiply-add unless written), so the pixels equal a release build's; docs/reference.md has the check and why
+# the level is not 3: one function of some commits takes LLVM's level-3 passes over ten minutes.
+OPT_LEVEL = 1
+
+
+def build(commit: str, log=print) -> tuple[Path, dict]:
+    """The `sphere` binary of `commit` and how it was made ({opt_level, seconds, built_from}). A commit whose
+    source_key equals an already built commit's reuses that binary (built_from names it)."""
+    keys_file = WORK / "bin" / "keys.json"
+    keys = json.loads(keys_file.read_text()) if keys_file.exists() else {}
+    key = source_key(commit)
     out = WORK / "bin" / commit
     if out.exists():
-        return out
+        return out, {"opt_level": OPT_LEVEL, "seconds": 0.0, "built_from": commit}
+    if key in keys and (WORK / "bin" / keys[key]).exists():
+        return WORK / "bin" / keys[key], {"opt_level": OPT_LEVEL, "seconds": 0.0, "built_from": keys[key]}
     src = WORK / "src"
     if not (src / ".git").exists():
         WORK.mkdir(parents=True, exist_ok=True)
@@ -54,25 +149,23 @@ def build(commit: str, log=print) -> Path:
     else:
         git("checkout", "--quiet", "--force", "--detach", commit, cwd=src)
     env = dict(os.environ, CARGO_TARGET_DIR=str(WORK / "target"), CARGO_PROFILE_RELEASE_DEBUG="false")
-    # Incremental compilation in release: successive commits differ in a few files of one crate.
+    # Incremental compilation: successive commits differ in a few files of one crate.
     env["CARGO_INCREMENTAL"] = "1"
     t0 = time.perf_counter()
-    proc = subprocess.run(
-        ["cargo", "build", "--release", "--quiet", "--bin", "sphere"],
-        cwd=src,
-        env=env,
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    cmd = ["cargo", "build", "--release", "--quiet", "--bin", "sphere"]
+    cmd += ["--config", f"profile.release.package.sphere.opt-level={OPT_LEVEL}"]
+    proc = subprocess.run(cmd, cwd=src, env=env, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         raise BuildFailed(f"{commit[:10]} does not build: {proc.stderr.strip()[-2000:]}")
+    seconds = time.perf_counter() - t0
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".tmp")
     shutil.copy2(WORK / "target" / "release" / "sphere", tmp)
     tmp.replace(out)
-    log(f"{commit[:10]}: built in {time.perf_counter() - t0:.0f} s")
-    return out
+    keys[key] = commit
+    keys_file.write_text(json.dumps(keys, indent=1))
+    log(f"{commit[:10]}: built in {seconds:.0f} s")
+    return out, {"opt_level": OPT_LEVEL, "seconds": round(seconds, 1), "built_from": commit}
 
 
 class BuildFailed(RuntimeError):
@@ -80,7 +173,14 @@ class BuildFailed(RuntimeError):
 
 
 def backfill(
-    rev_range=None, engines="default", precisions=None, scenes=None, limit=None, log=print, metrics_file=None
+    rev_range=None,
+    engines="default",
+    precisions=None,
+    scenes=None,
+    limit=None,
+    log=print,
+    metrics_file=None,
+    time_runs=1,
 ) -> dict:
     """Builds and records every candidate commit of `rev_range` without clean rows in `metrics_file`, oldest
     first. `engines`: "default" (the engine each build lists first), "all", or a list. Returns counts and the
@@ -94,7 +194,7 @@ def backfill(
     for commit in todo:
         t0 = time.perf_counter()
         try:
-            binary = build(commit, log)
+            binary, how = build(commit, log)
         except BuildFailed as e:
             log(str(e))
             summary["failed"].append(commit)
@@ -111,6 +211,8 @@ def backfill(
             metrics_file=metrics_file,
             renderer=renderer,
             commit=commit,
+            extra={"build": how},
+            time_runs=time_runs,
         )
         summary["build_seconds"] += t1 - t0
         summary["render_seconds"] += time.perf_counter() - t1

@@ -134,7 +134,9 @@ def cmd_sdfcheck(args) -> int:
 def cmd_track(args) -> int:
     from sphere_tools import track
 
-    track.track(scenes=args.scenes, engines=args.engines, precisions=args.precisions, log=print)
+    track.track(
+        scenes=args.scenes, engines=args.engines, precisions=args.precisions, log=print, time_runs=args.time_runs
+    )
     return 0
 
 
@@ -144,6 +146,9 @@ def cmd_sweep(args) -> int:
     csv_path = errors.output_path(args.output, "-o", (".csv",))
     if args.plot:
         errors.output_path(args.plot, "--plot", (".png",))
+    parts = csv_path.with_suffix(".parts.jsonl")
+    if args.fresh:
+        parts.unlink(missing_ok=True)
     if args.from_csv:
         rows = sweep.read_csv(errors.input_file(args.from_csv, "--from-csv"))
     else:
@@ -159,6 +164,9 @@ def cmd_sweep(args) -> int:
             reps=args.reps,
             threads=args.threads,
             log=print,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            parts=parts,
         )
     # Judged here, for a fresh sweep and a CSV read back alike.
     noise, where = sweep.noise_band(rows)
@@ -202,7 +210,9 @@ def cmd_backfill(args) -> int:
     from sphere_tools import backfill
 
     engines = args.engines if args.engines not in (["default"], ["all"]) else args.engines[0]
-    s = backfill.backfill(args.range, engines, args.precisions, args.scenes, args.limit, log=print)
+    s = backfill.backfill(
+        args.range, engines, args.precisions, args.scenes, args.limit, log=print, time_runs=args.time_runs
+    )
     print(
         f"backfill: {s['recorded']} commits recorded (build {s['build_seconds']:.0f} s, renders "
         f"{s['render_seconds']:.0f} s)" + (f"; {len(s['failed'])} did not build" if s["failed"] else "")
@@ -333,6 +343,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--scenes", nargs="+", help="scene names (default: every scene with a reference)")
     t.add_argument("--engines", nargs="+", help="engines (default: every engine `sphere render --help` lists)")
     t.add_argument("--precisions", nargs="+", help="precisions (default: f64 f32)")
+    t.add_argument("--time-runs", type=int, default=3, help="renders per row; times are their median (default 3)")
     t.set_defaults(func=cmd_track)
 
     sw = sub.add_parser("sweep", help="run time against error over a grid of settings, with the Pareto front")
@@ -367,6 +378,11 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--spp", nargs="+", type=int, help="samples per pixel per axis (default: the reference's)")
     sw.add_argument("--reps", type=int, default=3, help="interleaved repetitions per configuration (default 3)")
     sw.add_argument("--threads", type=int, help="render threads (default: all cores)")
+    sw.add_argument("--workers", type=int, help="run the scenes' blocks on a local Dask cluster of N processes")
+    sw.add_argument("--scheduler", help="run them on the Dask cluster at this address (tcp://HOST:PORT)")
+    sw.add_argument(
+        "--fresh", action="store_true", help="ignore finished blocks of an earlier run (OUTPUT.parts.jsonl)"
+    )
     sw.add_argument("-o", "--output", default=str(REPORTS / "sweep.csv"), help="CSV (default target/reference-report)")
     sw.add_argument("--plot", default=str(REPORTS / "sweep.png"), help="plot PNG ('' for none)")
     sw.set_defaults(func=cmd_sweep)
@@ -417,6 +433,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--precisions", nargs="+", help="precisions (default: f64)")
     b.add_argument("--scenes", nargs="+", help="scene names (default: every scene with a reference)")
     b.add_argument("--limit", type=int, help="record at most this many commits")
+    b.add_argument("--time-runs", type=int, default=1, help="renders per row, times their median (default 1)")
     b.set_defaults(func=cmd_backfill)
 
     mv = sub.add_parser("moved", help="the first commit where a figure moved beyond its tolerance")

@@ -102,6 +102,10 @@ class Module:
         # "g<12 hex digits>" with ".dirty" when built from uncommitted changes, or "unknown" (build.rs).
         self.revision = module.__version__.rpartition("+")[2]
 
+    def spec(self) -> tuple:
+        """What another process needs to make the same renderer (`from_spec`)."""
+        return ("module", self.revision)
+
     def check_built_from(self, commit: str) -> None:
         """Raises unless the module was built from `commit` (a full hash): rows labelled with a commit must come
         from its code."""
@@ -152,6 +156,10 @@ class Binary:
     def __repr__(self) -> str:
         return str(self.path)
 
+    def spec(self) -> tuple:
+        """What another process needs to make the same renderer (`from_spec`)."""
+        return ("binary", str(self.path))
+
     @property
     def flags(self) -> set[str]:
         """The long flags of `sphere render --help`."""
@@ -191,6 +199,21 @@ class Binary:
 
 class Unsupported(RuntimeError):
     """A render option that this (older) binary does not have."""
+
+
+def from_spec(spec: tuple):
+    """The renderer `spec()` described, made in this process (a Dask worker's, say): the module must be the
+    same build, the binary the same file."""
+    if spec[0] == "binary":
+        if not Path(spec[1]).exists():
+            raise RuntimeError(f"no sphere binary at {spec[1]} on this machine")
+        return Binary(spec[1])
+    import sphere
+
+    module = Module(sphere)
+    if module.revision != spec[1]:
+        raise RuntimeError(f"this machine's sphere module is {module.revision}, the run's is {spec[1]}")
+    return module
 
 
 def backend():

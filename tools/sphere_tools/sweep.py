@@ -10,12 +10,16 @@ within the timing noise of it (no front point is both faster by more than the no
 noise is measured in the same run, as the spread of times among configurations that do the same work."""
 
 import csv
+import hashlib
 import itertools
+import json
+import os
 import statistics
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from sphere_tools import exr, metrics, ours, references
+from sphere_tools.errors import UserError
 
 DEFAULT_STEPPING = "floor"
 DEFAULT_ENGINE = "simd"
@@ -54,6 +58,7 @@ class Row:
     default: bool = False
     on_front: bool = False
     near_front: bool = False
+    machine: str = ""  # where the scene's block ran: its times are compared only with each other
 
     def flat(self) -> dict:
         d = asdict(self.config)
@@ -129,8 +134,9 @@ def pareto(rows: list[Row], noise: float = NOISE) -> None:
     point is both faster by more than that factor and at least as accurate. The verdict on a default is taken
     within its precision, which the user chooses (the CLI's default is f64); `summary` also says when the other
     precision beats it."""
-    for scene in {r.config.scene for r in rows}:
-        mine = [r for r in rows if r.config.scene == scene]
+    # Per scene and machine: times from two machines are never compared.
+    for scene, machine in {(r.config.scene, r.machine) for r in rows}:
+        mine = [r for r in rows if r.config.scene == scene and r.machine == machine]
         for r in _front(mine):
             r.on_front = True
         for precision in {r.config.precision for r in mine}:
@@ -186,72 +192,147 @@ def sweep(
     threads: int | None = None,
     log=print,
     renderer=None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    parts: Path | None = None,
 ) -> list[Row]:
     """Renders every configuration `reps` times, interleaved, and scores the last image of each, with `renderer`
     (default `ours.backend()`). The rows are not yet judged: `pareto` marks the front, with the noise band of
-    `noise_band`."""
+    `noise_band`.
+
+    The unit of work is one scene's block: all of its configurations in interleaved rounds, on one machine, so
+    that the times compared with each other are taken side by side. Blocks run here, or on a Dask cluster
+    (`workers` local processes, or the cluster at `scheduler`; cluster.py). Each finished block is appended to
+    `parts` (JSON lines, flushed and synced) as it comes, and a rerun with the same `parts` skips the blocks
+    already there with the same grid and renderer, so an interrupted sweep resumes."""
     renderer = renderer or ours.backend()
     manifest = references.load_manifest()
-    configs = []
+    blocks = {}
+    defaults = set()
     for name in scenes:
         if name not in manifest["scenes"]:
-            raise ValueError(f"no reference for scene '{name}' (known: {', '.join(sorted(manifest['scenes']))})")
+            raise UserError(f"no reference for scene '{name}' (known: {', '.join(sorted(manifest['scenes']))})")
         entry = manifest["scenes"][name]
         own = _own_settings(renderer, references.REPO / entry["scene"])
         pairs = [(e, k) for e in engines for k in (cullings if e == DEFAULT_ENGINE else [NO_CULLING])]
-        for (e, k), p, s, eps, n, spp in itertools.product(
-            pairs,
-            precisions,
-            steppings,
-            epsilons or [own["epsilon"]],
-            max_steps or [own["max_steps"]],
-            spps or [entry["spp"]],
-        ):
-            configs.append(Config(name, e, k, p, s, eps, n, spp))
-    defaults = {
-        Config(
-            name,
-            DEFAULT_ENGINE,
-            DEFAULT_CULLING,
-            p,
-            DEFAULT_STEPPING,
-            _own_settings(renderer, references.REPO / manifest["scenes"][name]["scene"])["epsilon"],
-            _own_settings(renderer, references.REPO / manifest["scenes"][name]["scene"])["max_steps"],
-            manifest["scenes"][name]["spp"],
-        )
-        for name in scenes
-        for p in precisions
-    }
+        configs = [
+            Config(name, e, k, p, s, eps, n, spp)
+            for (e, k), p, s, eps, n, spp in itertools.product(
+                pairs,
+                precisions,
+                steppings,
+                epsilons or [own["epsilon"]],
+                max_steps or [own["max_steps"]],
+                spps or [entry["spp"]],
+            )
+        ]
+        blocks[name] = configs
+        defaults |= {
+            Config(
+                name,
+                DEFAULT_ENGINE,
+                DEFAULT_CULLING,
+                p,
+                DEFAULT_STEPPING,
+                own["epsilon"],
+                own["max_steps"],
+                entry["spp"],
+            )
+            for p in precisions
+        }
+    spec = renderer.spec()
+    keys = {name: _block_key(spec, configs, reps, threads) for name, configs in blocks.items()}
+    done = _read_parts(parts) if parts else {}
+    results = {name: done[keys[name]] for name in blocks if keys[name] in done}
+    if results:
+        log(f"resuming: {len(results)} of {len(blocks)} scene blocks already in {parts}")
+    todo = [(keys[n], run_block, (spec, blocks[n], reps, threads)) for n in blocks if n not in results]
+    by_key = {keys[n]: n for n in blocks}
+    if workers or scheduler:
+        from sphere_tools import cluster
+
+        finished = cluster.run(todo, workers=workers, scheduler=scheduler, log=log)
+    else:
+        finished = ((key, fn(*args)) for key, fn, args in todo)
+    for key, block in finished:
+        name = by_key[key]
+        results[name] = block
+        if parts:
+            _append_part(parts, key, name, block)
+        log(f"{name}: {len(block)} configurations x {reps} rounds on {block[0]['machine']['host']}")
+    rows = []
+    for name in blocks:
+        for d in results[name]:
+            c = Config(**d["config"])
+            m = d["machine"]
+            figures = {k: v for k, v in d.items() if k not in ("config", "machine")}
+            rows.append(
+                Row(config=c, **figures, default=c in defaults, machine=f"{m['cpu']} x{m['cores']} {m['host']}")
+            )
+    return rows
+
+
+def run_block(spec, configs: list[Config], reps: int, threads: int | None) -> list[dict]:
+    """One scene's configurations, `reps` interleaved rounds, scored: the rows as plain dicts (what a worker
+    sends back), each with the machine it ran on."""
+    renderer = ours.from_spec(spec)
+    manifest = references.load_manifest()
+    scene = configs[0].scene
+    entry = manifest["scenes"][scene]
+    reference = exr.read(references.REFERENCES / f"{scene}.exr")
+    machine = ours.machine()
     times: dict[Config, list[float]] = {c: [] for c in configs}
     last: dict[Config, dict] = {}
-    refs = {name: exr.read(references.REFERENCES / f"{name}.exr") for name in scenes}
     for rep in range(reps):
         for c in configs:
-            entry = manifest["scenes"][c.scene]
             r = render(renderer, references.REPO / entry["scene"], entry, c, threads)
             times[c].append(float(r.stats["wall_time"]))
             if rep == reps - 1:
-                m, _ = metrics.compare_channels(r.channels, refs[c.scene])
+                m, _ = metrics.compare_channels(r.channels, reference)
                 last[c] = {"steps": int(r.stats["steps"]), "stalls": int(r.stats["stalls"]), **m}
-        log(f"round {rep + 1} of {reps}: {len(configs)} renders with {renderer}")
-    rows = []
-    for c in configs:
-        m = last[c]
-        rows.append(
-            Row(
-                config=c,
-                seconds=statistics.median(times[c]),
-                runs=len(times[c]),
-                flip=m["flip"],
-                psnr=m["psnr"],
-                iou_min=m["iou_min"],
-                frac_gt1=m["frac_gt1"],
-                steps=m["steps"],
-                stalls=m["stalls"],
-                default=c in defaults,
-            )
-        )
-    return rows
+    return [
+        {
+            "config": asdict(c),
+            "seconds": statistics.median(times[c]),
+            "runs": len(times[c]),
+            "flip": last[c]["flip"],
+            "psnr": last[c]["psnr"],
+            "iou_min": last[c]["iou_min"],
+            "frac_gt1": last[c]["frac_gt1"],
+            "steps": last[c]["steps"],
+            "stalls": last[c]["stalls"],
+            "machine": machine,
+        }
+        for c in configs
+    ]
+
+
+def _block_key(spec, configs, reps, threads) -> str:
+    """What identifies a block's work: the renderer, the configurations, the rounds and threads."""
+    text = json.dumps([list(spec), [asdict(c) for c in configs], reps, threads], sort_keys=True)
+    return "sweep-" + hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def _read_parts(path: Path) -> dict:
+    """Blocks already finished: key -> rows. A torn last line (a run killed while writing) is ignored."""
+    done = {}
+    if Path(path).exists():
+        for line in Path(path).read_text().splitlines():
+            try:
+                part = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            done[part["key"]] = part["rows"]
+    return done
+
+
+def _append_part(path: Path, key: str, scene: str, rows: list[dict]) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("a") as f:
+        f.write(json.dumps({"key": key, "scene": scene, "rows": rows}) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
 
 
 def _own_settings(renderer, scene_path: Path) -> dict:
@@ -287,18 +368,22 @@ def read_csv(path: Path) -> list[Row]:
                     steps=int(d["steps"]),
                     stalls=int(d["stalls"]),
                     default=d["default"] == "True",
+                    machine=d.get("machine", ""),
                 )
             )
     return rows
 
 
 def write_csv(rows: list[Row], path: Path) -> None:
+    """Atomically: a temporary file beside `path`, renamed over it, so no reader sees half a table."""
     path.parent.mkdir(parents=True, exist_ok=True)
     flat = [r.flat() for r in rows]
-    with open(path, "w", newline="") as f:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(flat[0]))
         w.writeheader()
         w.writerows(flat)
+    tmp.replace(path)
 
 
 def plot(rows: list[Row], path: Path) -> None:

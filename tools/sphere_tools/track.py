@@ -3,6 +3,7 @@ reference/metrics.jsonl (history.py reads them in git order; backfill.py records
 
 import datetime
 import json
+import statistics
 from pathlib import Path
 
 from sphere_tools import exr, metrics, ours, references
@@ -18,13 +19,17 @@ def track(
     metrics_file=METRICS_FILE,
     renderer=None,
     commit=None,
+    extra=None,
+    time_runs=1,
 ) -> list[dict]:
     """Renders every scene with a reference in every engine and precision with `renderer` (default
     `ours.backend()`: the module in this process, or SPHERE_BIN), scores it and appends a row per render.
 
     Rows are labelled with `commit` (default: the checkout's HEAD, which the module must have been built from)
     and its date. A render the binary cannot make (an older build without `--precision`, say) or that fails
-    is recorded as a row with a `note` and no metrics, so that a rerun knows it was tried."""
+    is recorded as a row with a `note` and no metrics, so that a rerun knows it was tried. `extra` is merged
+    into every row (backfill says there how the binary was built). With `time_runs` > 1 each render is repeated
+    and the row's times are medians (the images are the same: renders are deterministic)."""
     renderer = renderer or ours.backend()
     manifest = references.load_manifest()
     scenes = scenes or sorted(manifest["scenes"])
@@ -59,25 +64,31 @@ def track(
                     "renderer": "module" if isinstance(renderer, ours.Module) else "binary",
                     "reference_seconds": entry.get("seconds"),
                     "machine": machine,
+                    **(extra or {}),
                 }
                 try:
-                    r = renderer.render(
-                        references.REPO / entry["scene"],
-                        size=(entry["width"], entry["height"]),
-                        spp=entry["spp"],
-                        shadows=entry["shadows"],
-                        engine=engine,
-                        precision=precision,
-                    )
+                    runs = [
+                        renderer.render(
+                            references.REPO / entry["scene"],
+                            size=(entry["width"], entry["height"]),
+                            spp=entry["spp"],
+                            shadows=entry["shadows"],
+                            engine=engine,
+                            precision=precision,
+                        )
+                        for _ in range(time_runs)
+                    ]
                 except RuntimeError as e:  # ours.Unsupported, or the render failed
                     row["note"] = str(e)
                     log(f"{commit[:10]} {name:13} {engine:12} {precision}: not recorded: {e}")
                 else:
+                    r = runs[-1]
                     m, _ = metrics.compare_channels(r.channels, reference)
-                    row.update(render_seconds=round(r.seconds, 3), metrics=m)
+                    seconds = statistics.median(x.seconds for x in runs)
+                    row.update(render_seconds=round(seconds, 3), metrics=m, time_runs=time_runs)
                     if "wall_time" in r.stats:
-                        row["wall_time"] = r.stats["wall_time"]
-                    log(f"{commit[:10]} {name:13} {engine:12} {precision}: {r.seconds:6.2f} s  PSNR {m['psnr']:.2f}")
+                        row["wall_time"] = statistics.median(float(x.stats["wall_time"]) for x in runs)
+                    log(f"{commit[:10]} {name:13} {engine:12} {precision}: {seconds:6.2f} s  PSNR {m['psnr']:.2f}")
                 rows.append(row)
                 with metrics_file.open("a") as f:
                     f.write(json.dumps(row, sort_keys=True) + "\n")
