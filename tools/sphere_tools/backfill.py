@@ -20,7 +20,9 @@ from pathlib import Path
 
 from sphere_tools import ours, track
 
-WORK = ours.REPO / "target" / "backfill"
+# Worktrees, target directories and binaries of backfill builds (SPHERE_BACKFILL_DIR moves them; Dask workers
+# started from this process inherit it).
+WORK = Path(os.environ.get("SPHERE_BACKFILL_DIR", ours.REPO / "target" / "backfill"))
 PIXEL_PATHS = ["src", "Cargo.toml", "Cargo.lock"]
 # The commit that brought the reference tools (tools/sphere_tools/reference.py): history starts there.
 FIRST = "8549635d3cefe1b0eb332b0227667bd9ba994497"
@@ -125,15 +127,18 @@ def source_key(commit: str) -> str:
     return h.hexdigest()
 
 
-# The optimisation level of backfill builds. Rust keeps IEEE semantics at every level (no fast-math, no fused
-# multiply-add unless written), so the pixels equal a release build's; docs/reference.md has the check and why
-# the level is not 3: one function of some commits takes LLVM's level-3 passes over ten minutes.
-OPT_LEVEL = 1
+# Backfill builds are release builds (opt-level 3) without debug info. A lower level was tried to cut their
+# cost: at level 1 one commit (57393f3) still spent over 11 minutes of CPU in the renderer's crate, so the
+# release level stays, and with it times comparable to a release build's.
+OPT_LEVEL = 3
 
 
-def build(commit: str, log=print) -> tuple[Path, dict]:
+def build(commit: str, log=print, work: Path | None = None) -> tuple[Path, dict]:
     """The `sphere` binary of `commit` and how it was made ({opt_level, seconds, built_from}). A commit whose
-    source_key equals an already built commit's reuses that binary (built_from names it)."""
+    source_key equals an already built commit's reuses that binary (built_from names it). `work` holds the
+    worktree and target directory (default WORK; each Dask worker process has its own); binaries are shared
+    in WORK/bin."""
+    work = work or WORK
     keys_file = WORK / "bin" / "keys.json"
     keys = json.loads(keys_file.read_text()) if keys_file.exists() else {}
     key = source_key(commit)
@@ -142,34 +147,70 @@ def build(commit: str, log=print) -> tuple[Path, dict]:
         return out, {"opt_level": OPT_LEVEL, "seconds": 0.0, "built_from": commit}
     if key in keys and (WORK / "bin" / keys[key]).exists():
         return WORK / "bin" / keys[key], {"opt_level": OPT_LEVEL, "seconds": 0.0, "built_from": keys[key]}
-    src = WORK / "src"
+    src = work / "src"
     if not (src / ".git").exists():
-        WORK.mkdir(parents=True, exist_ok=True)
+        work.mkdir(parents=True, exist_ok=True)
         git("worktree", "add", "--force", "--detach", str(src), commit)
     else:
         git("checkout", "--quiet", "--force", "--detach", commit, cwd=src)
-    env = dict(os.environ, CARGO_TARGET_DIR=str(WORK / "target"), CARGO_PROFILE_RELEASE_DEBUG="false")
+    env = dict(os.environ, CARGO_TARGET_DIR=str(work / "target"), CARGO_PROFILE_RELEASE_DEBUG="false")
     # Incremental compilation: successive commits differ in a few files of one crate.
     env["CARGO_INCREMENTAL"] = "1"
     t0 = time.perf_counter()
     cmd = ["cargo", "build", "--release", "--quiet", "--bin", "sphere"]
-    cmd += ["--config", f"profile.release.package.sphere.opt-level={OPT_LEVEL}"]
     proc = subprocess.run(cmd, cwd=src, env=env, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         raise BuildFailed(f"{commit[:10]} does not build: {proc.stderr.strip()[-2000:]}")
     seconds = time.perf_counter() - t0
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp")
-    shutil.copy2(WORK / "target" / "release" / "sphere", tmp)
+    tmp = out.with_name(f".{commit}.{os.getpid()}.tmp")
+    shutil.copy2(work / "target" / "release" / "sphere", tmp)
     tmp.replace(out)
+    keys = json.loads(keys_file.read_text()) if keys_file.exists() else {}
     keys[key] = commit
-    keys_file.write_text(json.dumps(keys, indent=1))
+    keys_tmp = keys_file.with_name(f".keys.{os.getpid()}.tmp")
+    keys_tmp.write_text(json.dumps(keys, indent=1))
+    keys_tmp.replace(keys_file)
     log(f"{commit[:10]}: built in {seconds:.0f} s")
     return out, {"opt_level": OPT_LEVEL, "seconds": round(seconds, 1), "built_from": commit}
 
 
 class BuildFailed(RuntimeError):
     pass
+
+
+def record(commit: str, engines="default", precisions=None, scenes=None, time_runs=1, log=print) -> dict:
+    """One commit, the unit of work: its build, then its renders scored; {rows, build_seconds, render_seconds}
+    (rows not yet written), or {failed: message}. On a Dask worker the build uses a work folder of the worker
+    process's own, so that concurrent builds do not share a worktree."""
+    work = None
+    try:
+        from distributed import get_worker
+
+        work = WORK / f"worker-{get_worker().name}"
+    except (ImportError, ValueError):
+        pass
+    t0 = time.perf_counter()
+    try:
+        binary, how = build(commit, log, work)
+    except BuildFailed as e:
+        return {"failed": str(e)}
+    t1 = time.perf_counter()
+    renderer = ours.Binary(binary)
+    names = renderer.engines()
+    chosen = names[:1] if engines == "default" else names if engines == "all" else list(engines)
+    rows = track.track(
+        scenes=scenes,
+        engines=[e for e in chosen if e in names],
+        precisions=precisions or ["f64"],
+        log=log,
+        metrics_file=None,
+        renderer=renderer,
+        commit=commit,
+        extra={"build": how},
+        time_runs=time_runs,
+    )
+    return {"rows": rows, "build_seconds": t1 - t0, "render_seconds": time.perf_counter() - t1}
 
 
 def backfill(
@@ -181,40 +222,36 @@ def backfill(
     log=print,
     metrics_file=None,
     time_runs=1,
+    workers=None,
+    scheduler=None,
 ) -> dict:
     """Builds and records every candidate commit of `rev_range` without clean rows in `metrics_file`, oldest
-    first. `engines`: "default" (the engine each build lists first), "all", or a list. Returns counts and the
-    seconds spent building and rendering."""
+    first, here or on a Dask cluster (`workers`, `scheduler`: one task per commit). Each commit's rows are
+    appended as it finishes, so an interrupted backfill resumes where it stopped. `engines`: "default" (the
+    engine each build lists first), "all", or a list. Returns counts and the seconds spent building and
+    rendering."""
     metrics_file = metrics_file or track.METRICS_FILE
     todo = [c for c in candidates(rev_range) if c not in recorded(track.read_rows(metrics_file))]
     if limit is not None:
         todo = todo[:limit]
     log(f"backfill: {len(todo)} commits to record")
     summary = {"recorded": 0, "failed": [], "build_seconds": 0.0, "render_seconds": 0.0}
-    for commit in todo:
-        t0 = time.perf_counter()
-        try:
-            binary, how = build(commit, log)
-        except BuildFailed as e:
-            log(str(e))
+    args = (engines, precisions, scenes, time_runs)
+    if workers or scheduler:
+        from sphere_tools import cluster
+
+        tasks = [(f"backfill-{c}", record, (c, *args)) for c in todo]
+        finished = ((key.removeprefix("backfill-"), out) for key, out in cluster.run(tasks, workers, scheduler, log))
+    else:
+        finished = ((c, record(c, *args, log=log)) for c in todo)
+    for commit, out in finished:
+        if "failed" in out:
+            log(out["failed"])
             summary["failed"].append(commit)
             continue
-        t1 = time.perf_counter()
-        renderer = ours.Binary(binary)
-        names = renderer.engines()
-        chosen = names[:1] if engines == "default" else names if engines == "all" else list(engines)
-        track.track(
-            scenes=scenes,
-            engines=[e for e in chosen if e in names],
-            precisions=precisions or ["f64"],
-            log=log,
-            metrics_file=metrics_file,
-            renderer=renderer,
-            commit=commit,
-            extra={"build": how},
-            time_runs=time_runs,
-        )
-        summary["build_seconds"] += t1 - t0
-        summary["render_seconds"] += time.perf_counter() - t1
+        track.append_rows(metrics_file, out["rows"])
+        summary["build_seconds"] += out["build_seconds"]
+        summary["render_seconds"] += out["render_seconds"]
         summary["recorded"] += 1
+        log(f"{commit[:10]}: recorded {len(out['rows'])} rows (build {out['build_seconds']:.0f} s)")
     return summary

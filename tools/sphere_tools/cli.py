@@ -35,7 +35,13 @@ def cmd_reference(args) -> int:
         unknown = sorted(set(args.only or []) - set(references.scene_names()))
         if unknown:
             raise UserError(f"--only: no such scene in scenes/: {', '.join(unknown)}")
-        references.regenerate(args.only, size=args.size or references.SIZE, spp=args.spp or references.SPP)
+        references.regenerate(
+            args.only,
+            size=args.size or references.SIZE,
+            spp=args.spp or references.SPP,
+            workers=args.workers,
+            scheduler=args.scheduler,
+        )
         print(f"wrote {references.MANIFEST.relative_to(REPO)}")
         return 0
     if not args.scene:
@@ -211,7 +217,15 @@ def cmd_backfill(args) -> int:
 
     engines = args.engines if args.engines not in (["default"], ["all"]) else args.engines[0]
     s = backfill.backfill(
-        args.range, engines, args.precisions, args.scenes, args.limit, log=print, time_runs=args.time_runs
+        args.range,
+        engines,
+        args.precisions,
+        args.scenes,
+        args.limit,
+        log=print,
+        time_runs=args.time_runs,
+        workers=args.workers,
+        scheduler=args.scheduler,
     )
     print(
         f"backfill: {s['recorded']} commits recorded (build {s['build_seconds']:.0f} s, renders "
@@ -287,6 +301,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-o", "--output", help="output EXR (default SCENE.ref.exr)")
     r.add_argument("--all", action="store_true", help="regenerate reference/NAME.exr for every scenes/*.json")
     r.add_argument("--only", nargs="+", metavar="NAME", help="with --all: only these scenes (e.g. a new one)")
+    r.add_argument("--workers", type=int, help="with --all: one task per scene on a local Dask cluster of N processes")
+    r.add_argument("--scheduler", help="with --all: ... or on the Dask cluster at this address")
     r.add_argument("--size", type=parse_size, metavar="WxH", help="image size (default: the scene's; --all: 320x180)")
     r.add_argument("--spp", type=int, metavar="N", help="N×N samples per pixel (default: the scene's; --all: 3)")
     r.add_argument("--shadows", choices=["none", "hard"], help="shadows (default: the scene's, soft → hard)")
@@ -434,6 +450,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--scenes", nargs="+", help="scene names (default: every scene with a reference)")
     b.add_argument("--limit", type=int, help="record at most this many commits")
     b.add_argument("--time-runs", type=int, default=1, help="renders per row, times their median (default 1)")
+    b.add_argument("--workers", type=int, help="build and record commits on a local Dask cluster of N processes")
+    b.add_argument("--scheduler", help="... or on the Dask cluster at this address (tcp://HOST:PORT)")
     b.set_defaults(func=cmd_backfill)
 
     mv = sub.add_parser("moved", help="the first commit where a figure moved beyond its tolerance")

@@ -6,6 +6,7 @@ import json
 import platform
 import time
 from importlib import metadata
+from pathlib import Path
 
 from sphere_tools import exr, reference
 from sphere_tools import scene as scene_mod
@@ -77,18 +78,66 @@ def render_to(scene_path, out, size=None, spp=None, shadows=None, max_depth=None
     }
 
 
-def regenerate(names=None, size=SIZE, spp=SPP, log=print) -> dict:
-    """Renders the references of `names` (default: every scene) and rewrites the manifest."""
+def reference_task(name: str, size, spp) -> tuple[dict, dict]:
+    """One scene's reference, the unit of work of `regenerate`: (manifest entry, channels), written by the
+    caller, so that a worker on another machine needs no access to this checkout's reference/ folder."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / f"{name}.exr"
+        entry = render_to(SCENES / f"{name}.json", out, size=size, spp=spp)
+        return entry, exr.read(out)
+
+
+def regenerate(names=None, size=SIZE, spp=SPP, log=print, workers=None, scheduler=None) -> dict:
+    """Renders the references of `names` (default: every scene), here or on a Dask cluster (one task per scene),
+    writing each EXR and the manifest as each finishes (atomically). An interrupted run leaves a progress file
+    (reference/.regenerate.json); a rerun with the same size, samples, shading text and library versions skips
+    the scenes it lists, and a finished run removes it."""
     REFERENCES.mkdir(exist_ok=True)
     manifest = load_manifest()
     manifest["shading_sha256"] = sha256(REPO / "docs" / "shading.md")
     manifest["versions"] = {p: metadata.version(p) for p in ("mitsuba", "drjit", "manifold3d", "numpy")}
     manifest["machine"] = f"{platform.machine()}, {platform.python_implementation()} {platform.python_version()}"
-    for name in names or scene_names():
-        entry = render_to(SCENES / f"{name}.json", REFERENCES / f"{name}.exr", size=size, spp=spp)
+    inputs = inputs_hash(manifest, size, spp)
+    progress_file = REFERENCES / ".regenerate.json"
+    progress = json.loads(progress_file.read_text()) if progress_file.exists() else {}
+    done = set(progress.get("done", [])) if progress.get("inputs") == inputs else set()
+    names = list(names or scene_names())
+    todo = [n for n in names if n not in done]
+    if done & set(names):
+        log(f"resuming: {len(done & set(names))} references already made by the interrupted run")
+    tasks = [(f"reference-{n}", reference_task, (n, size, spp)) for n in todo]
+    if workers or scheduler:
+        from sphere_tools import cluster
+
+        finished = ((key.removeprefix("reference-"), out) for key, out in cluster.run(tasks, workers, scheduler, log))
+    else:
+        finished = ((n, reference_task(n, size, spp)) for n in todo)
+    for name, (entry, channels) in finished:
+        tmp = REFERENCES / f".{name}.exr.tmp"
+        exr.write(tmp, channels, {"name": "sphere-reference"})
+        tmp.replace(REFERENCES / f"{name}.exr")
         manifest["scenes"][name] = entry
+        _write_json(MANIFEST, manifest)
+        done.add(name)
+        _write_json(progress_file, {"inputs": inputs, "done": sorted(done)})
         log(
-            f"{name}: {entry['width']}x{entry['height']} spp {entry['spp']}, shadows {entry['shadows']}, {entry['seconds']:.1f} s"
+            f"{name}: {entry['width']}x{entry['height']} spp {entry['spp']}, shadows {entry['shadows']}, "
+            f"{entry['seconds']:.1f} s"
         )
-    MANIFEST.write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+    _write_json(MANIFEST, manifest)
+    progress_file.unlink(missing_ok=True)
     return manifest
+
+
+def inputs_hash(manifest: dict, size, spp) -> str:
+    """What makes two regenerations the same work: size, samples, the shading text and the library versions."""
+    text = json.dumps([list(size), spp, manifest["shading_sha256"], manifest["versions"]], sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _write_json(path, value) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(value, indent=2, sort_keys=True) + "\n")
+    tmp.replace(path)

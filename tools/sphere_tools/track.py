@@ -3,6 +3,7 @@ reference/metrics.jsonl (history.py reads them in git order; backfill.py records
 
 import datetime
 import json
+import os
 import statistics
 from pathlib import Path
 
@@ -90,14 +91,28 @@ def track(
                         row["wall_time"] = statistics.median(float(x.stats["wall_time"]) for x in runs)
                     log(f"{commit[:10]} {name:13} {engine:12} {precision}: {seconds:6.2f} s  PSNR {m['psnr']:.2f}")
                 rows.append(row)
-                with metrics_file.open("a") as f:
-                    f.write(json.dumps(row, sort_keys=True) + "\n")
+                if metrics_file is not None:
+                    append_rows(metrics_file, [row])
     return rows
 
 
+def append_rows(path, rows: list[dict]) -> None:
+    """Appends rows as JSON lines, flushed and synced: a run killed mid-way leaves whole lines."""
+    with Path(path).open("a") as f:
+        f.write("".join(json.dumps(r, sort_keys=True) + "\n" for r in rows))
+        f.flush()
+        os.fsync(f.fileno())
+
+
 def read_rows(path=METRICS_FILE) -> list[dict]:
-    """The rows of a metrics file (none if it does not exist)."""
+    """The rows of a metrics file (none if it does not exist; a torn last line of a killed run is skipped)."""
     path = Path(path)
     if not path.exists():
         return []
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    rows = []
+    for line in path.read_text().splitlines():
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return rows

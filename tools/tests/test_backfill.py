@@ -36,3 +36,32 @@ def test_a_comment_only_commit_has_the_key_of_its_predecessor():
     a, b = (backfill.git("log", "-1", "--format=%H", c).strip() for c in ("1446c6f", "1e985ac"))
     assert backfill.source_key(a) == backfill.source_key(b)
     assert backfill.source_key(a) != backfill.source_key(backfill.git("log", "-1", "--format=%H", "57393f3").strip())
+
+
+def test_backfill_records_each_commit_once_here_and_on_workers(sphere_bin, tmp_path, monkeypatch):
+    """With the binary of a commit already in the backfill folder (so nothing is built), a backfill records
+    that commit's rows labelled with it, serially and on two Dask workers alike; a second run finds it done."""
+    import os
+    import shutil
+
+    from sphere_tools import track
+
+    head = backfill.git("rev-parse", "HEAD").strip()
+    work = tmp_path / "work"
+    (work / "bin").mkdir(parents=True)
+    shutil.copy2(sphere_bin, work / "bin" / head)
+    monkeypatch.setenv("SPHERE_BACKFILL_DIR", str(work))
+    monkeypatch.setattr(backfill, "WORK", work)
+    monkeypatch.setattr(backfill, "candidates", lambda rev_range=None: [head])
+    runs = {}
+    for mode, kw in (("serial", {}), ("workers", {"workers": 2})):
+        metrics_file = tmp_path / f"{mode}.jsonl"
+        s = backfill.backfill(scenes=["sphere", "plane"], metrics_file=metrics_file, log=lambda _: None, **kw)
+        assert s["recorded"] == 1 and not s["failed"], s
+        rows = track.read_rows(metrics_file)
+        assert [r["commit"] for r in rows] == [head, head] and all(r["build"]["built_from"] == head for r in rows)
+        runs[mode] = [r["metrics"] for r in rows]
+        again = backfill.backfill(scenes=["sphere"], metrics_file=metrics_file, log=lambda _: None, **kw)
+        assert again["recorded"] == 0 and len(track.read_rows(metrics_file)) == 2
+    assert runs["serial"] == runs["workers"]
+    assert os.listdir(work / "bin") == [head]  # nothing was built

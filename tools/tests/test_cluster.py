@@ -98,3 +98,41 @@ def test_a_worker_killed_mid_run_costs_nothing_but_time(sphere_bin, tmp_path, lo
     assert sorted(p["scene"] for p in lines) == sorted(scenes)  # each block written once, whole
     serial = sweep.sweep(["torus"], **GRID, reps=1, log=lambda _: None, renderer=renderer)
     assert _scores([r for r in rows if r.config.scene == "torus"]) == _scores(serial)
+
+
+def test_references_on_workers_equal_a_serial_run_and_resume(tmp_path, monkeypatch):
+    """`reference --all` on two workers writes the EXRs a serial run writes, to the bit (the renders are
+    deterministic), and a run interrupted after one scene skips that scene when run again."""
+    import numpy as np
+
+    from sphere_tools import exr, references
+
+    def run_in(folder, **kw):
+        folder.mkdir()
+        (folder / "manifest.json").write_text(references.MANIFEST.read_text())
+        monkeypatch.setattr(references, "REFERENCES", folder)
+        monkeypatch.setattr(references, "MANIFEST", folder / "manifest.json")
+        lines = []
+        references.regenerate(["sphere", "plane"], log=lines.append, **kw)
+        return lines
+
+    serial, parallel = tmp_path / "serial", tmp_path / "parallel"
+    committed = references.MANIFEST
+    run_in(serial)
+    monkeypatch.setattr(references, "MANIFEST", committed)
+    lines = run_in(parallel, workers=2)
+    assert "cluster: 2 local worker processes" in lines
+    for name in ("sphere", "plane"):
+        a, b = exr.read(serial / f"{name}.exr"), exr.read(parallel / f"{name}.exr")
+        assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a), name
+    assert not (parallel / ".regenerate.json").exists()
+    # The progress file of a run interrupted after sphere: a rerun makes plane only.
+    manifest = json.loads((parallel / "manifest.json").read_text())
+    inputs = references.inputs_hash(manifest, references.SIZE, references.SPP)
+    (parallel / ".regenerate.json").write_text(json.dumps({"inputs": inputs, "done": ["sphere"]}))
+    (parallel / "sphere.exr").unlink()
+    (parallel / "plane.exr").unlink()
+    lines = []
+    references.regenerate(["sphere", "plane"], log=lines.append)
+    assert any("resuming: 1 references" in line for line in lines), lines
+    assert not (parallel / "sphere.exr").exists() and (parallel / "plane.exr").exists()
