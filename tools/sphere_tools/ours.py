@@ -123,6 +123,10 @@ class Module:
     def engines(self) -> list[str]:
         return [e["name"] for e in self.module.engines()]
 
+    def isa(self) -> str:
+        """The SIMD path the renderer takes on this machine."""
+        return self.module.isa()
+
     def info(self, scene) -> dict:
         return self.module.Scene.load(scene).info()
 
@@ -171,6 +175,12 @@ class Binary:
 
     def engines(self) -> list[str]:
         return engines(self.path)
+
+    def isa(self) -> str:
+        """The SIMD path the binary takes on this machine (`sphere info --cpu`; "unknown" for builds without it)."""
+        proc = subprocess.run([str(self.path), "info", "--cpu"], capture_output=True, text=True, check=False)
+        found = re.search(r"^simd path: (\S+)", proc.stdout, re.MULTILINE) if proc.returncode == 0 else None
+        return found.group(1) if found else "unknown"
 
     def info(self, scene) -> dict:
         return info(scene, self.path)
@@ -261,8 +271,9 @@ def git_sha(short=False) -> str:
     return proc.stdout.strip() or "unknown"
 
 
-def machine() -> dict:
-    """What a row's time was measured on: CPU model, logical cores, host name."""
+def machine(renderer=None) -> dict:
+    """What a row's time was measured on: CPU model, logical cores, host name, and the SIMD path `renderer`
+    takes there."""
     import platform
 
     cpu = platform.processor() or platform.machine()
@@ -273,7 +284,10 @@ def machine() -> dict:
                 break
     except OSError:
         pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "host": platform.node()}
+    found = {"cpu": cpu, "cores": os.cpu_count(), "host": platform.node()}
+    if renderer is not None:
+        found["isa"] = renderer.isa()
+    return found
 
 
 def git_commit_date(commit: str) -> str:

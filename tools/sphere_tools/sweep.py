@@ -267,7 +267,12 @@ def sweep(
             m = d["machine"]
             figures = {k: v for k, v in d.items() if k not in ("config", "machine")}
             rows.append(
-                Row(config=c, **figures, default=c in defaults, machine=f"{m['cpu']} x{m['cores']} {m['host']}")
+                Row(
+                    config=c,
+                    **figures,
+                    default=c in defaults,
+                    machine=f"{m['cpu']} x{m['cores']} {m.get('isa', '')} {m['host']}",
+                )
             )
     return rows
 
@@ -280,7 +285,7 @@ def run_block(spec, configs: list[Config], reps: int, threads: int | None) -> li
     scene = configs[0].scene
     entry = manifest["scenes"][scene]
     reference = exr.read(references.REFERENCES / f"{scene}.exr")
-    machine = ours.machine()
+    machine = ours.machine(renderer)
     times: dict[Config, list[float]] = {c: [] for c in configs}
     last: dict[Config, dict] = {}
     for rep in range(reps):

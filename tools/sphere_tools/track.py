@@ -43,7 +43,7 @@ def track(
     else:
         dirty = False
     committed = ours.git_commit_date(commit)
-    machine = ours.machine()
+    machine = ours.machine(renderer)
     rows = []
     for name in scenes:
         entry = manifest["scenes"][name]
