@@ -1,8 +1,6 @@
 """Metrics over commits: the regression rule of `history`, and the committed metrics file."""
 
 import json
-import os
-from pathlib import Path
 
 import pytest
 
@@ -88,7 +86,7 @@ def test_gate_fails_when_head_is_worse_than_the_newest_record(sphere_bin):
         engines=["simd"],
         precisions=["f64"],
         log=lambda _: None,
-        metrics_file=Path(os.devnull),
+        metrics_file=None,
         renderer=renderer,
         commit=head,
     )
