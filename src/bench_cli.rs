@@ -225,7 +225,7 @@ fn plan(a: &BenchArgs) -> Result<Plan, Error> {
 pub fn run(a: BenchArgs) -> Result<(), Error> {
     // Refuse unwritable outputs before spending minutes on renders.
     for path in [&a.csv, &a.json].into_iter().flatten() {
-        check_writable(path)?;
+        sphere::output::check_writable(path)?;
     }
     let plan = plan(&a)?;
     let total = plan.configs().len();
@@ -254,14 +254,6 @@ pub fn run(a: BenchArgs) -> Result<(), Error> {
     if let Some(path) = &a.json {
         let json = serde_json::to_string_pretty(&report).expect("the report serialises");
         write(path, &(json + "\n"))?;
-    }
-    Ok(())
-}
-
-fn check_writable(path: &Path) -> Result<(), Error> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    if !dir.is_dir() {
-        return Err(Error::Io { file: path.display().to_string(), message: "the directory does not exist".into() });
     }
     Ok(())
 }
@@ -298,7 +290,7 @@ pub fn generate(a: GenerateArgs) -> Result<(), Error> {
         (None, Some(k)) => Spec::objects(k, &kinds, a.seed)?,
         (None, None) => unreachable!("clap requires one of them"),
     };
-    check_writable(&a.output)?;
+    sphere::output::check_writable(&a.output)?;
     let counts: Vec<String> =
         generate::KINDS.iter().zip(spec.counts).filter(|(_, n)| *n > 0).map(|(k, n)| format!("{k} {n}")).collect();
     std::fs::write(&a.output, spec.to_json())

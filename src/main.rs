@@ -172,6 +172,13 @@ fn engine_help() -> String {
 }
 
 fn main() -> ExitCode {
+    // A panic is a bug, not the user's doing: say so on the first line. The
+    // process then exits with Rust's code for a panic, 101 (README, "Exit codes").
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        eprintln!("error: internal error (a bug in sphere; please report it with what follows)");
+        default_hook(info);
+    }));
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render(*args),
@@ -204,9 +211,10 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            // Bad input (the scene, a flag) exits 2; a failure to read or
-            // write a file exits 1.
-            ExitCode::from(if matches!(e, Error::Io { .. }) { 1 } else { 2 })
+            // Bad input or usage (the scene, a flag, a file that cannot be read
+            // or written) exits 2; 1 is for checks that fail (sphere-tools),
+            // 101 for a bug (a panic).
+            ExitCode::from(2)
         }
     }
 }
@@ -218,6 +226,11 @@ fn usage(message: String) -> Error {
 fn render(args: RenderArgs) -> Result<(), Error> {
     let out = args.output.clone().unwrap_or_else(|| default_output(&args.scene));
     output::Format::from_path(&out)?;
+    // Every output checked before the render, which may take minutes.
+    output::check_writable(&out)?;
+    if let Some(path) = args.stats_json.as_ref().filter(|p| p.as_os_str() != "-") {
+        output::check_writable(path)?;
+    }
     engine::by_name(&args.engine)?;
     let scene = Scene::load(&args.scene)?;
     let settings = apply_overrides(scene.settings.clone(), &args)?;

@@ -95,6 +95,28 @@ pub fn srgb8(image: &Image, exposure: f64) -> Vec<u8> {
 
 /// Writes `image` to `path` in the format its extension names; `exposure`
 /// applies to the 8-bit formats' tone map (the EXR stores radiance as is).
+/// Refuses an output path that cannot be written, before any work is spent
+/// on it: its folder must exist and take a new file (probed by creating and
+/// removing one), and the path must not be a folder.
+pub fn check_writable(path: &Path) -> Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let refuse = |message: String| Error::Io { file: path.display().to_string(), message };
+    if !dir.is_dir() {
+        return Err(refuse(format!("the folder {} does not exist", dir.display())));
+    }
+    if path.is_dir() {
+        return Err(refuse("is a folder, not a file name".into()));
+    }
+    let probe = dir.join(format!(".sphere-write-check.{}", std::process::id()));
+    match std::fs::OpenOptions::new().write(true).create_new(true).open(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(refuse(format!("cannot write in {}: {e}", dir.display()))),
+    }
+}
+
 pub fn write_image(path: &Path, image: &Image, exposure: f64) -> Result<()> {
     let format = Format::from_path(path)?;
     let tmp = temporary_path(path);

@@ -156,7 +156,7 @@ fn bad_bench_arguments_name_the_flag() {
     assert!(stderr(&out).contains("nothing to benchmark"), "{}", stderr(&out));
     // A missing output directory is refused before any render.
     let out = sphere(&["bench", "tiny.json", "-q", "--csv", "no/such/dir/x.csv"], dir.path());
-    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("no/such/dir/x.csv"));
     assert!(!stderr(&out).contains("warm-up"));
 }

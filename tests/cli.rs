@@ -269,10 +269,52 @@ fn unknown_output_format_is_refused_before_rendering() {
 fn missing_scene_file_and_unwritable_output() {
     let dir = tempfile::tempdir().unwrap();
     let out = sphere(&["render", "nope.json", "-o", "o.png"], dir.path());
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: nope.json: "));
     write(dir.path(), "tiny.json", SCENE);
     let out = sphere(&["render", "tiny.json", "-o", "no/such/dir/o.png"], dir.path());
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(outputs(dir.path()).is_empty());
+}
+
+/// Issue 22: an output that cannot be written is refused before the render,
+/// not after it. The render asked for here would take many seconds; the
+/// refusal names the folder, and no "wrote" line or temporary file appears.
+#[test]
+fn outputs_are_checked_before_rendering() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "tiny.json", SCENE);
+    let big = ["--size", "4000x2000", "--spp", "3"];
+    for (args, expected) in [
+        (vec!["-o", "missing/dir/x.png"], "missing/dir/x.png: the folder missing/dir does not exist"),
+        (vec!["-o", "x.png", "--stats-json", "nowhere/s.json"], "nowhere/s.json: the folder nowhere does not exist"),
+        (vec!["-o", "."], "unknown output format"),
+    ] {
+        let mut all = vec!["render", "tiny.json"];
+        all.extend(big);
+        all.extend(args.iter().copied());
+        let out = sphere(&all, dir.path());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{all:?}: {err}");
+        assert!(err.contains(expected) && !err.contains("wrote"), "{all:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+    }
+    std::fs::create_dir(dir.path().join("d.png")).unwrap();
+    let out = sphere(&["render", "tiny.json", "-o", "d.png"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("d.png: is a folder, not a file name"));
+    assert_eq!(outputs(dir.path()), ["d.png"]);
+}
+
+/// A scene file that is not UTF-8 is malformed input (exit 2, like any other),
+/// not a file that cannot be read.
+#[test]
+fn a_scene_that_is_not_utf8_is_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("latin1.json"), b"{\"camera\": \"caf\xe9\"}").unwrap();
+    let out = sphere(&["render", "latin1.json", "-o", "o.png"], dir.path());
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim(), "error: latin1.json: not UTF-8 text (a scene file is JSON)");
     assert!(outputs(dir.path()).is_empty());
 }

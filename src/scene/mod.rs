@@ -60,7 +60,13 @@ pub struct Scene {
 impl Scene {
     /// Reads and validates a scene file.
     pub fn load(path: &Path) -> Result<Scene> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, &e))?;
+        let text = std::fs::read_to_string(path).map_err(|e| match e.kind() {
+            // Bytes that are not UTF-8 are malformed input, not a file that cannot be read.
+            std::io::ErrorKind::InvalidData => {
+                Error::invalid(&path.display().to_string(), "", "not UTF-8 text (a scene file is JSON)")
+            }
+            _ => Error::io(path, &e),
+        })?;
         Scene::from_json(&text, &path.display().to_string())
     }
 
