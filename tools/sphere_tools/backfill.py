@@ -224,14 +224,19 @@ def backfill(
     time_runs=1,
     workers=None,
     scheduler=None,
+    newest_first=True,
 ) -> dict:
-    """Builds and records every candidate commit of `rev_range` without clean rows in `metrics_file`, oldest
-    first, here or on a Dask cluster (`workers`, `scheduler`: one task per commit). Each commit's rows are
+    """Builds and records every candidate commit of `rev_range` without clean rows in `metrics_file`, newest
+    first (or oldest), here or on a Dask cluster (`workers`, `scheduler`: one task per commit). Each commit's rows are
     appended as it finishes, so an interrupted backfill resumes where it stopped. `engines`: "default" (the
     engine each build lists first), "all", or a list. Returns counts and the seconds spent building and
     rendering."""
     metrics_file = metrics_file or track.METRICS_FILE
     todo = [c for c in candidates(rev_range) if c not in recorded(track.read_rows(metrics_file))]
+    # Newest first by default: the history near HEAD is what the gate and `moved` use most, and here the
+    # newer commits also build faster (one commit of 2026-12-13 took its crate over 30 CPU minutes).
+    if newest_first:
+        todo.reverse()
     if limit is not None:
         todo = todo[:limit]
     log(f"backfill: {len(todo)} commits to record")

@@ -226,6 +226,7 @@ def cmd_backfill(args) -> int:
         time_runs=args.time_runs,
         workers=args.workers,
         scheduler=args.scheduler,
+        newest_first=not args.oldest_first,
     )
     print(
         f"backfill: {s['recorded']} commits recorded (build {s['build_seconds']:.0f} s, renders "
@@ -451,6 +452,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--limit", type=int, help="record at most this many commits")
     b.add_argument("--time-runs", type=int, default=1, help="renders per row, times their median (default 1)")
     b.add_argument("--workers", type=int, help="build and record commits on a local Dask cluster of N processes")
+    b.add_argument("--oldest-first", action="store_true", help="record the oldest commits first (default: newest)")
     b.add_argument("--scheduler", help="... or on the Dask cluster at this address (tcp://HOST:PORT)")
     b.set_defaults(func=cmd_backfill)
 
