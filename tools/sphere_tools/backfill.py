@@ -253,6 +253,11 @@ def backfill(
         if "failed" in out:
             log(out["failed"])
             summary["failed"].append(commit)
+            # Recorded too, as a row without metrics, so that a rerun does not build it again.
+            last = out["failed"].strip().splitlines()[-1]
+            note = {"commit": commit, "commit_date": ours.git_commit_date(commit), "dirty": False}
+            note.update(scene="*", engine="*", precision="*", note=f"does not build: {last}")
+            track.append_rows(metrics_file, [note])
             continue
         track.append_rows(metrics_file, out["rows"])
         summary["build_seconds"] += out["build_seconds"]

@@ -105,9 +105,12 @@ def test_committed_metrics_have_rows_for_every_reference(manifest):
     scenes = {r["scene"] for r in rows if r["engine"] == "baseline" and r["precision"] == "f64"}
     assert set(manifest["scenes"]) <= scenes
     for r in rows:
-        assert {"date", "commit", "width", "height", "spp"} <= set(r)
-        # A render an older build could not make is recorded with a note instead of metrics.
-        assert {"render_seconds", "metrics"} <= set(r) or r.get("note"), r
+        # A render an older build could not make, or a commit that does not build, is recorded with a note
+        # instead of metrics.
+        if "metrics" in r:
+            assert {"date", "commit", "width", "height", "spp", "render_seconds"} <= set(r), r
+        else:
+            assert r.get("commit") and r.get("note"), r
 
 
 def test_track_in_the_process_and_through_the_binary_record_the_same_metrics(sphere_bin, tmp_path):
