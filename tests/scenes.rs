@@ -110,11 +110,20 @@ fn summarize(scene: &Scene, image: &Image, exposure: f64) -> Summary {
     }
 }
 
+/// The snapshots are of the baseline engine: its scalar code gives the same
+/// bits on every x86-64 machine, while the default simd engine's bounded
+/// culling picks candidates per packet, so its images move (by 1e-5 in
+/// radiance, up to 121 steps a pixel on the showcase) with the packet width:
+/// 4 lanes of f64 with AVX2, 8 with AVX-512. A snapshot recorded on one kind
+/// of machine then failed on the other. The engines' agreement with each other
+/// is tested in tests/agreement.rs.
 #[test]
 fn scene_snapshots() {
     for path in scene_files() {
         let scene = Scene::load(&path).unwrap();
-        let (image, _) = render_small(&scene, Precision::F64);
+        let options =
+            RenderOptions { engine: "baseline".into(), precision: Precision::F64, ..RenderOptions::default() };
+        let image = render(&scene, &small(&scene.settings), &options, &|_| {}).unwrap().image;
         let summary = summarize(&scene, &image, scene.settings.exposure);
         insta::assert_json_snapshot!(format!("scene_{}", stem(&path)), summary);
     }
