@@ -108,11 +108,7 @@ def cmd_measure(args) -> int:
     keys = list(next(iter(thresholds.MEASURED.values())))
     renderer = ours.backend()
     for name in names:
-        entry = manifest["scenes"][name]
-        size = (entry["width"], entry["height"])
-        r = renderer.render(
-            REPO / entry["scene"], size=size, spp=entry["spp"], shadows=entry["shadows"], engine="baseline"
-        )
+        r = references.render_like(renderer, name, "baseline", "f64", manifest)
         m, _ = metrics.compare_channels(r.channels, exr.read(references.REFERENCES / f"{name}.exr"))
         figures = ", ".join(f'"{k}": {float(f"{m[k]:.5g}")!r}' for k in keys)
         print(f'    "{name}": {{{figures}}},')

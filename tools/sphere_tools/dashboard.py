@@ -38,7 +38,8 @@ def write(rows: list[dict], out: Path, baseline: str | None = None, order=None, 
         body = _problems_html(found, metric, h) + '<div class="panels">' + "".join(panels) + "</div>"
         title = f"{metric} against the reference, change since {_since(h, baseline)}"
         (out / page).write_text(_page(title, body, depth=0))
-    times = [_panel(h, scene, "seconds", None, [], rows=rows) for scene in _scenes(h)]
+    seconds = _times(rows, h)
+    times = [_panel(h, scene, "seconds", None, [], times=seconds) for scene in _scenes(h)]
     note = (
         '<p class="note">One render per commit and scene on a shared 2-core machine (the machine is in each row): '
         "noisy; read trends, not single steps. Times of the render itself where the build reports them "
@@ -74,7 +75,7 @@ def _times(rows: list[dict], h) -> dict:
     return out
 
 
-def _panel(h, scene, metric, baseline, found, rows=None) -> str:
+def _panel(h, scene, metric, baseline, found, times=None) -> str:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -84,7 +85,7 @@ def _panel(h, scene, metric, baseline, found, rows=None) -> str:
     fig, ax = plt.subplots(figsize=(6.2, 3.2))
     flagged = {(p.key, p.commit) for p in found if p.metric == metric}
     if metric == "seconds":
-        series = {k: sorted(v.items(), key=lambda cv: x_of[cv[0]]) for k, v in _times(rows, h).items() if k[0] == scene}
+        series = {k: sorted(v.items(), key=lambda cv: x_of[cv[0]]) for k, v in times.items() if k[0] == scene}
     else:
         series = {k: h.values(k, metric) for k in h.series if k[0] == scene}
     for k in sorted(series):

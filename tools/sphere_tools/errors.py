@@ -4,6 +4,7 @@
 with one line naming the file, argument or field; 101 an internal error (a bug: the line says so, and the
 traceback follows). A user's mistake never gets a traceback."""
 
+import os
 from pathlib import Path
 
 OK, CHECKS_FAILED, BAD_INPUT, INTERNAL = 0, 1, 2, 101
@@ -51,8 +52,6 @@ def output_folder(path, what: str) -> Path:
 
 
 def _writable_folder(folder: Path, what: str, p: Path) -> None:
-    import os
-
     probe = folder
     while not probe.exists():  # a folder the tool will create: its nearest existing parent must be writable
         probe = probe.parent

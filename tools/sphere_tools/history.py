@@ -231,15 +231,7 @@ def gate(renderer, rows: list[dict], scenes=None, engine=None, precision="f64", 
             log(f"gate {'/'.join(k)}: no recorded commit to compare with")
             continue
         newest = recorded[-1]
-        entry = manifest["scenes"][name]
-        r = renderer.render(
-            references.REPO / entry["scene"],
-            size=(entry["width"], entry["height"]),
-            spp=entry["spp"],
-            shadows=entry["shadows"],
-            engine=engine,
-            precision=precision,
-        )
+        r = references.render_like(renderer, name, engine, precision, manifest)
         m, _ = metrics.compare_channels(r.channels, exr.read(references.REFERENCES / f"{name}.exr"))
         compared += 1
         for metric, tol in TOLERANCE.items():

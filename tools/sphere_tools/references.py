@@ -33,6 +33,20 @@ def load_manifest() -> dict:
     return json.loads(MANIFEST.read_text()) if MANIFEST.exists() else {"scenes": {}}
 
 
+def render_like(renderer, name: str, engine: str, precision: str, manifest: dict | None = None):
+    """Our render of scene `name` at the settings its reference was made with (size, samples, shadows), with
+    `renderer` (ours.Module or ours.Binary): what track, gate and measure compare with reference/NAME.exr."""
+    entry = (manifest or load_manifest())["scenes"][name]
+    return renderer.render(
+        REPO / entry["scene"],
+        size=(entry["width"], entry["height"]),
+        spp=entry["spp"],
+        shadows=entry["shadows"],
+        engine=engine,
+        precision=precision,
+    )
+
+
 def reference_settings(sc: scene_mod.Scene, shadows: str | None = None) -> tuple[scene_mod.Scene, str]:
     """The scene as the reference renders it. Soft shadows have no ray-traced equivalent: they become hard, and
     `sphere` is compared with `--shadows hard`."""

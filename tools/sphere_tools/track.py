@@ -69,15 +69,7 @@ def track(
                 }
                 try:
                     runs = [
-                        renderer.render(
-                            references.REPO / entry["scene"],
-                            size=(entry["width"], entry["height"]),
-                            spp=entry["spp"],
-                            shadows=entry["shadows"],
-                            engine=engine,
-                            precision=precision,
-                        )
-                        for _ in range(time_runs)
+                        references.render_like(renderer, name, engine, precision, manifest) for _ in range(time_runs)
                     ]
                 except RuntimeError as e:  # ours.Unsupported, or the render failed
                     row["note"] = str(e)
