@@ -2,6 +2,7 @@
 //! as read from the JSON scene format (`docs/scene-format.md`).
 
 pub mod generate;
+mod json;
 mod parse;
 
 pub use parse::settings_over;

@@ -3,35 +3,204 @@
 //!
 //! The document is walked by hand rather than through serde derives so that
 //! every message can say exactly where the problem is
-//! (`objects[3].params.radius: must be > 0, got -1`).
+//! (`objects[3].params.radius: must be > 0, got -1`). The walk is over a
+//! [`Json`] tree borrowed from the text, and `objects` is not built as one
+//! tree: each object's tree is read, turned into an [`Object`] and dropped
+//! as the parser goes (a scene of 100,000 objects loads in a fraction of
+//! the memory and time of a whole `serde_json::Value`). A path is written
+//! out only for an error ([`Node::path`]).
 
+use super::json::{Json, JsonVisitor, Key};
 use super::{CameraSpec, Material, Object, PointLight, Scene};
 use crate::error::{Error, Result};
 use crate::rotation::RotationConvention;
 use crate::sdf::{BoxFrame, Cone, Cuboid, KINDS, Mandelbulb, Octahedron, Plane, Shape, Sphere, Torus};
 use crate::settings::{self, DEFAULT_SOFT_K, Falloff, Settings, Shadows, limits};
 use glam::DVec3;
+use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde_json::Value;
+use std::borrow::Cow;
 use std::fmt::Write;
 
 pub(super) fn parse_scene(text: &str, file: &str) -> Result<Scene> {
-    let value: Value = serde_json::from_str(text).map_err(|e| Error::Json {
+    let json_error = |e: serde_json::Error| Error::Json {
         file: file.to_string(),
         line: e.line(),
         column: e.column(),
         message: strip_position(&e.to_string()),
-    })?;
-    let root = Node { value: &value, path: String::new(), file };
-    root.allow_only(&["camera", "pointlight", "pointlights", "objects", "render"])?;
-
+    };
+    let mut de = serde_json::Deserializer::from_str(text);
+    let top = TopLevelSeed { file }.deserialize(&mut de).map_err(json_error)?;
+    de.end().map_err(json_error)?;
+    // Checked in the order of the old whole-tree walk: the unknown fields,
+    // the camera, the lights, the objects, the render block.
+    let root = Node::root(&top.rest, file);
+    let fields = match &top.rest {
+        Json::Object(fields) => fields,
+        other => return Err(root.error(format!("must be an object, got {}", other.type_name()))),
+    };
+    for (key, _) in fields {
+        if !["camera", "pointlight", "pointlights", "objects", "render"].contains(&key.as_ref()) {
+            return Err(root.unknown_field(key, &["camera", "pointlight", "pointlights", "objects", "render"]));
+        }
+    }
     let camera = camera(&root.required("camera")?)?;
     let lights = lights(&root)?;
-    let objects = root.required("objects")?.array()?.iter().map(object).collect::<Result<Vec<_>>>()?;
+    let objects = match top.objects {
+        Some(objects) => objects?,
+        None => return Err(root.missing("objects")),
+    };
     let settings = match root.get("render") {
         Some(node) => render_settings(&node, Settings::default())?,
         None => Settings::default(),
     };
     Ok(Scene { camera, lights, objects, settings })
+}
+
+/// The document's top level: every field but `objects` as a tree (in
+/// `rest`, with `objects` as null), and `objects` read one object at a time
+/// into the scene's objects, or the first error among them.
+struct TopLevel<'t> {
+    rest: Json<'t>,
+    objects: Option<Result<Vec<Object>>>,
+}
+
+/// Reads the top level (see [`TopLevel`]); `file` names the scene in
+/// errors.
+#[derive(Clone, Copy)]
+struct TopLevelSeed<'f> {
+    file: &'f str,
+}
+
+impl<'de> DeserializeSeed<'de> for TopLevelSeed<'_> {
+    type Value = TopLevel<'de>;
+
+    fn deserialize<D: Deserializer<'de>>(self, deserializer: D) -> std::result::Result<TopLevel<'de>, D::Error> {
+        deserializer.deserialize_any(self)
+    }
+}
+
+impl<'de> Visitor<'de> for TopLevelSeed<'_> {
+    type Value = TopLevel<'de>;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a scene object")
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> std::result::Result<TopLevel<'de>, A::Error> {
+        let mut fields = Vec::new();
+        let mut objects = None;
+        while let Some(Key(key)) = map.next_key()? {
+            if key == "objects" {
+                // A second `objects` replaces the first, as a repeated key
+                // does everywhere (see `Json::get`).
+                objects = Some(map.next_value_seed(ObjectsSeed { file: self.file })?);
+                fields.push((key, Json::Null));
+            } else {
+                fields.push((key, map.next_value()?));
+            }
+        }
+        Ok(TopLevel { rest: Json::Object(fields), objects })
+    }
+
+    // Anything else is kept as it is, for the walk to refuse by its type.
+    fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> std::result::Result<TopLevel<'de>, A::Error> {
+        Ok(TopLevel { rest: JsonVisitor.visit_seq(seq)?, objects: None })
+    }
+    fn visit_unit<E: de::Error>(self) -> std::result::Result<TopLevel<'de>, E> {
+        Ok(TopLevel { rest: Json::Null, objects: None })
+    }
+    fn visit_bool<E: de::Error>(self, v: bool) -> std::result::Result<TopLevel<'de>, E> {
+        Ok(TopLevel { rest: Json::Bool(v), objects: None })
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> std::result::Result<TopLevel<'de>, E> {
+        Ok(TopLevel { rest: Json::Number(v as f64), objects: None })
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> std::result::Result<TopLevel<'de>, E> {
+        Ok(TopLevel { rest: Json::Number(v as f64), objects: None })
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> std::result::Result<TopLevel<'de>, E> {
+        Ok(TopLevel { rest: Json::Number(v), objects: None })
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> std::result::Result<TopLevel<'de>, E> {
+        Ok(TopLevel { rest: Json::String(Cow::Owned(v.to_owned())), objects: None })
+    }
+}
+
+/// Reads `objects`: an array is read an element at a time, each turned into
+/// an [`Object`] as it comes (after the first error the rest is skipped);
+/// anything else becomes the error that names its type.
+struct ObjectsSeed<'f> {
+    file: &'f str,
+}
+
+impl<'de> DeserializeSeed<'de> for ObjectsSeed<'_> {
+    type Value = Result<Vec<Object>>;
+
+    fn deserialize<D: Deserializer<'de>>(self, deserializer: D) -> std::result::Result<Self::Value, D::Error> {
+        deserializer.deserialize_any(self)
+    }
+}
+
+impl ObjectsSeed<'_> {
+    fn not_an_array(&self, got: &str) -> Result<Vec<Object>> {
+        let rest = Json::Null;
+        let root = Node::root(&rest, self.file);
+        Err(root.child(Step::Key("objects"), &rest).error(format!("must be an array, got {got}")))
+    }
+}
+
+impl<'de> Visitor<'de> for ObjectsSeed<'_> {
+    type Value = Result<Vec<Object>>;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("an array of objects")
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<Self::Value, A::Error> {
+        let rest = Json::Null;
+        let root = Node::root(&rest, self.file);
+        let list = root.child(Step::Key("objects"), &rest);
+        let mut objects = Vec::new();
+        let mut index = 0;
+        while let Some(tree) = seq.next_element::<Json>()? {
+            match object(&list.child(Step::Index(index), &tree)) {
+                Ok(o) => objects.push(o),
+                Err(e) => {
+                    // Read, not skipped (`IgnoredAny` lets numbers such as
+                    // 1e999 through): malformed JSON comes before an error.
+                    while seq.next_element::<Json>()?.is_some() {}
+                    return Ok(Err(e));
+                }
+            }
+            index += 1;
+        }
+        objects.shrink_to_fit();
+        Ok(Ok(objects))
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> std::result::Result<Self::Value, A::Error> {
+        JsonVisitor.visit_map(map)?;
+        Ok(self.not_an_array("an object"))
+    }
+    fn visit_unit<E: de::Error>(self) -> std::result::Result<Self::Value, E> {
+        Ok(self.not_an_array("null"))
+    }
+    fn visit_bool<E: de::Error>(self, _: bool) -> std::result::Result<Self::Value, E> {
+        Ok(self.not_an_array("a boolean"))
+    }
+    fn visit_i64<E: de::Error>(self, _: i64) -> std::result::Result<Self::Value, E> {
+        Ok(self.not_an_array("a number"))
+    }
+    fn visit_u64<E: de::Error>(self, _: u64) -> std::result::Result<Self::Value, E> {
+        Ok(self.not_an_array("a number"))
+    }
+    fn visit_f64<E: de::Error>(self, _: f64) -> std::result::Result<Self::Value, E> {
+        Ok(self.not_an_array("a number"))
+    }
+    fn visit_str<E: de::Error>(self, _: &str) -> std::result::Result<Self::Value, E> {
+        Ok(self.not_an_array("a string"))
+    }
 }
 
 /// serde_json appends " at line L column C"; we print the position first.
@@ -180,7 +349,7 @@ fn shape(kind: &str, p: &Node) -> Result<Shape> {
 /// `[r_bottom, r_top, half_height]` as in the course files, or the same as
 /// named fields.
 fn cone(p: &Node) -> Result<Shape> {
-    let (rb, rt, h) = if p.value.is_array() {
+    let (rb, rt, h) = if p.value.as_array().is_some() {
         let items = p.array()?;
         if items.len() != 3 {
             return Err(p.error(format!("must be [r_bottom, r_top, half_height], got {} numbers", items.len())));
@@ -221,7 +390,8 @@ fn mandelbulb(p: &Node) -> Result<Shape> {
 /// keys, checked as in a scene file) applied over it: what the Python API's
 /// `render(scene, epsilon=...)` uses. Errors name `source` and the key.
 pub fn settings_over(base: &Settings, value: &Value, source: &str) -> Result<Settings> {
-    let node = Node { value, path: String::new(), file: source };
+    let value = Json::from_value(value);
+    let node = Node::root(&value, source);
     node.object()?;
     render_settings(&node, base.clone())
 }
@@ -330,82 +500,107 @@ fn show(v: DVec3) -> String {
     format!("[{}, {}, {}]", v.x, v.y, v.z)
 }
 
-/// A value in the document and its JSON path.
+/// One step of a JSON path.
+#[derive(Clone, Copy)]
+enum Step<'a> {
+    Key(&'a str),
+    Index(usize),
+}
+
+/// A value in the document and where it is: the step from its parent, and
+/// the parent (none at the top). The path is written out only for an error.
 struct Node<'a> {
-    value: &'a Value,
-    path: String,
+    value: &'a Json<'a>,
+    step: Option<Step<'a>>,
+    parent: Option<&'a Node<'a>>,
     file: &'a str,
 }
 
 impl<'a> Node<'a> {
-    fn error(&self, message: impl Into<String>) -> Error {
-        Error::invalid(self.file, &self.path, message)
+    fn root(value: &'a Json<'a>, file: &'a str) -> Node<'a> {
+        Node { value, step: None, parent: None, file }
     }
 
     /// `.key` for identifier keys and `["..."]` for any other key, so that a
     /// path reads back unambiguously and stays on one line.
-    fn child(&self, key: &str, value: &'a Value) -> Node<'a> {
-        let path = if !is_identifier(key) {
-            format!("{}[{}]", self.path, quote(key))
-        } else if self.path.is_empty() {
-            key.to_string()
-        } else {
-            format!("{}.{key}", self.path)
-        };
-        Node { value, path, file: self.file }
-    }
-
-    fn object(&self) -> Result<&'a serde_json::Map<String, Value>> {
-        self.value.as_object().ok_or_else(|| self.error(format!("must be an object, got {}", type_name(self.value))))
-    }
-
-    fn get(&self, key: &str) -> Option<Node<'a>> {
-        let v = self.value.as_object()?.get(key)?;
-        Some(self.child(key, v))
-    }
-
-    fn required(&self, key: &str) -> Result<Node<'a>> {
-        let map = self.object()?;
-        match map.get(key) {
-            Some(v) => Ok(self.child(key, v)),
-            None => Err(self.child(key, &Value::Null).error("missing required field")),
+    fn path(&self) -> String {
+        let mut path = self.parent.map(Node::path).unwrap_or_default();
+        match self.step {
+            None => {}
+            Some(Step::Key(key)) if !is_identifier(key) => path.push_str(&format!("[{}]", quote(key))),
+            Some(Step::Key(key)) if path.is_empty() => path.push_str(key),
+            Some(Step::Key(key)) => {
+                path.push('.');
+                path.push_str(key);
+            }
+            Some(Step::Index(i)) => {
+                let _ = write!(path, "[{i}]");
+            }
         }
+        path
+    }
+
+    fn error(&self, message: impl Into<String>) -> Error {
+        Error::invalid(self.file, &self.path(), message)
+    }
+
+    fn child<'b>(&'b self, step: Step<'b>, value: &'b Json<'b>) -> Node<'b> {
+        Node { value, step: Some(step), parent: Some(self), file: self.file }
+    }
+
+    fn missing(&self, key: &str) -> Error {
+        self.child(Step::Key(key), &Json::Null).error("missing required field")
+    }
+
+    fn unknown_field(&self, key: &str, known: &[&str]) -> Error {
+        self.child(Step::Key(key), &Json::Null).error(format!("unknown field (expected one of: {})", known.join(", ")))
+    }
+
+    fn object(&self) -> Result<&'a [(Cow<'a, str>, Json<'a>)]> {
+        self.value.as_object().ok_or_else(|| self.error(format!("must be an object, got {}", self.value.type_name())))
+    }
+
+    fn get<'b>(&'b self, key: &'b str) -> Option<Node<'b>> {
+        let v = self.value.get(key)?;
+        Some(self.child(Step::Key(key), v))
+    }
+
+    fn required<'b>(&'b self, key: &'b str) -> Result<Node<'b>> {
+        self.object()?;
+        self.get(key).ok_or_else(|| self.missing(key))
     }
 
     /// Rejects fields the format does not know: a typo should not silently
     /// fall back to a default.
     fn allow_only(&self, known: &[&str]) -> Result<()> {
-        for key in self.object()?.keys() {
-            if !known.contains(&key.as_str()) {
-                return Err(self
-                    .child(key, &Value::Null)
-                    .error(format!("unknown field (expected one of: {})", known.join(", "))));
+        for (key, _) in self.object()? {
+            if !known.contains(&key.as_ref()) {
+                return Err(self.unknown_field(key, known));
             }
         }
         Ok(())
     }
 
-    fn array(&self) -> Result<Vec<Node<'a>>> {
+    fn array(&self) -> Result<Vec<Node<'_>>> {
         let items = self
             .value
             .as_array()
-            .ok_or_else(|| self.error(format!("must be an array, got {}", type_name(self.value))))?;
-        Ok(items
-            .iter()
-            .enumerate()
-            .map(|(i, v)| Node { value: v, path: format!("{}[{i}]", self.path), file: self.file })
-            .collect())
+            .ok_or_else(|| self.error(format!("must be an array, got {}", self.value.type_name())))?;
+        Ok(items.iter().enumerate().map(|(i, v)| self.child(Step::Index(i), v)).collect())
     }
 
     fn string(&self) -> Result<&'a str> {
-        self.value.as_str().ok_or_else(|| self.error(format!("must be a string, got {}", type_name(self.value))))
+        match self.value {
+            Json::String(s) => Ok(s),
+            other => Err(self.error(format!("must be a string, got {}", other.type_name()))),
+        }
     }
 
     fn number(&self) -> Result<f64> {
         let v = self
             .value
             .as_f64()
-            .ok_or_else(|| self.error(format!("must be a number, got {}", type_name(self.value))))?;
+            .ok_or_else(|| self.error(format!("must be a number, got {}", self.value.type_name())))?;
         if !v.is_finite() {
             return Err(self.error(format!("must be finite, got {v}")));
         }
@@ -435,17 +630,17 @@ impl<'a> Node<'a> {
 
     /// `{"x":..,"y":..,"z":..}` or `[x, y, z]`.
     fn vec3(&self) -> Result<DVec3> {
-        if self.value.is_array() {
-            let items = self.array()?;
+        if let Some(items) = self.value.as_array() {
             if items.len() != 3 {
                 return Err(self.error(format!("must have 3 components, got {}", items.len())));
             }
-            return Ok(DVec3::new(items[0].number()?, items[1].number()?, items[2].number()?));
+            let at = |i: usize| self.child(Step::Index(i), &items[i]).number();
+            return Ok(DVec3::new(at(0)?, at(1)?, at(2)?));
         }
-        if !self.value.is_object() {
+        if self.value.as_object().is_none() {
             return Err(self.error(format!(
                 "must be a vector {{\"x\":..,\"y\":..,\"z\":..}} or [x, y, z], got {}",
-                type_name(self.value)
+                self.value.type_name()
             )));
         }
         self.allow_only(&["x", "y", "z"])?;
@@ -502,15 +697,4 @@ fn quote(s: &str) -> String {
     }
     out.push('"');
     out
-}
-
-fn type_name(v: &Value) -> &'static str {
-    match v {
-        Value::Null => "null",
-        Value::Bool(_) => "a boolean",
-        Value::Number(_) => "a number",
-        Value::String(_) => "a string",
-        Value::Array(_) => "an array",
-        Value::Object(_) => "an object",
-    }
 }
