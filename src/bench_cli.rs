@@ -93,6 +93,12 @@ pub struct BenchArgs {
     /// No progress lines on stderr.
     #[arg(short, long)]
     quiet: bool,
+    /// Time whole processes, as a user times them: each timed render is a
+    /// `sphere render` child writing a FORMAT image (ppm, the default, as
+    /// the peer tracers write; png; exr), from spawn to exit. Without it,
+    /// times are the in-process render's (docs/benchmarks.md).
+    #[arg(long, value_name = "FORMAT", num_args = 0..=1, default_missing_value = "ppm")]
+    process: Option<String>,
 }
 
 const BENCH_HELP: &str = "\
@@ -190,17 +196,39 @@ fn plan(a: &BenchArgs) -> Result<Plan, Error> {
     };
 
     let kinds: Vec<&str> = a.kinds.iter().map(String::as_str).collect();
+    let process = match &a.process {
+        Some(format) => {
+            let binary =
+                std::env::current_exe().map_err(|e| usage(format!("--process: cannot find the sphere binary: {e}")))?;
+            let dir = std::env::temp_dir().join(format!("sphere-bench-{}", std::process::id()));
+            std::fs::create_dir_all(&dir)
+                .map_err(|e| Error::Io { file: dir.display().to_string(), message: e.to_string() })?;
+            Some(bench::Process { binary, dir, format: format.clone() })
+        }
+        None => None,
+    };
     let mut scenes = Vec::new();
     for path in &a.scenes {
-        scenes.push(BenchScene { name: scene_name(path), scene: Scene::load(path)? });
+        scenes.push(BenchScene { name: scene_name(path), scene: Scene::load(path)?, file: Some(path.clone()) });
     }
+    // Generated scenes are written out for whole-process timing.
+    let generated = |spec: Spec| -> Result<BenchScene, Error> {
+        let file = match &process {
+            Some(p) => {
+                let file = p.dir.join(format!("{}.json", spec.label));
+                std::fs::write(&file, spec.to_json())
+                    .map_err(|e| Error::Io { file: file.display().to_string(), message: e.to_string() })?;
+                Some(file)
+            }
+            None => None,
+        };
+        Ok(BenchScene { name: spec.label.clone(), scene: spec.scene()?, file })
+    };
     for &n in &per_kind {
-        let spec = Spec::per_kind(n, &kinds, a.scene_seed)?;
-        scenes.push(BenchScene { name: spec.label.clone(), scene: spec.scene()? });
+        scenes.push(generated(Spec::per_kind(n, &kinds, a.scene_seed)?)?);
     }
     for &k in &objects {
-        let spec = Spec::objects(k, &kinds, a.scene_seed)?;
-        scenes.push(BenchScene { name: spec.label.clone(), scene: spec.scene()? });
+        scenes.push(generated(Spec::objects(k, &kinds, a.scene_seed)?)?);
     }
     let reps = a.reps.unwrap_or(10);
     let plan = Plan {
@@ -217,6 +245,7 @@ fn plan(a: &BenchArgs) -> Result<Plan, Error> {
         max_seconds,
         warmup: a.warmup,
         seed: a.seed,
+        process,
     };
     plan.check()?;
     Ok(plan)
@@ -228,10 +257,18 @@ pub fn run(a: BenchArgs) -> Result<(), Error> {
         sphere::output::check_writable(path)?;
     }
     let plan = plan(&a)?;
+    let result = run_plan(&a, &plan);
+    if let Some(p) = &plan.process {
+        let _ = std::fs::remove_dir_all(&p.dir);
+    }
+    result
+}
+
+fn run_plan(a: &BenchArgs, plan: &Plan) -> Result<(), Error> {
     let total = plan.configs().len();
     let quiet = a.quiet;
     let mut done = 0;
-    let report = bench::run(&plan, &mut |e| {
+    let report = bench::run(plan, &mut |e| {
         if quiet {
             return;
         }

@@ -120,6 +120,55 @@ fn a_tiny_bench_writes_table_csv_and_json() {
     // Per scene and size: baseline -> simd at t1 and t2, t1 -> t2 per engine.
     assert_eq!(ratios.len(), 4 * 4);
     assert!(ratios.iter().all(|r| r["speedup"]["n"] == 2));
+    // Two rounds cannot show a difference: the sign test's p is at least 2/4.
+    assert!(ratios.iter().all(|r| (0.5..=1.0).contains(&r["p_value"].as_f64().unwrap())), "{ratios:?}");
+    assert!(table.contains("sign test p = "), "{table}");
+}
+
+/// `--process` times whole `sphere render` processes: the report says so,
+/// the work is the children's (read from their `--stats-json`), generated
+/// scenes are written out for them, and nothing is left behind.
+#[test]
+fn process_timing_runs_sphere_render_children() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("tiny.json"), TINY).unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_sphere"))
+        .args(["bench", "tiny.json", "--objects", "12", "--sizes", "12x6", "--engines", "baseline,simd"])
+        .args(["--threads", "1", "--reps", "2", "--warmup", "0", "--process", "--json", "out.json"])
+        .current_dir(dir.path())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = child.id();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("out.json")).unwrap()).unwrap();
+    let timing = json["method"]["timing"].as_str().unwrap();
+    assert!(timing.starts_with("whole process") && timing.contains(".ppm"), "{timing}");
+    let configs = json["configs"].as_array().unwrap();
+    assert_eq!(configs.len(), 4, "2 scenes x 2 engines");
+    for c in configs {
+        assert_eq!(c["work"]["primary_rays"], 12 * 6, "{c}");
+        assert!(c["work"]["steps"].as_u64().unwrap() > 0, "{c}");
+        assert!(c["times_s"].as_array().unwrap().iter().all(|t| t.as_f64().unwrap() > 0.0));
+    }
+    assert!(!std::env::temp_dir().join(format!("sphere-bench-{pid}")).exists(), "the children's folder is left");
+    let mut left: Vec<String> =
+        std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    left.sort();
+    assert_eq!(left, ["out.json", "tiny.json"]);
+
+    // In-process timing says what it is too.
+    let out = sphere(
+        &["bench", "tiny.json", "--engines", "simd", "--threads", "1", "--reps", "1", "--json", "in.json"],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("in.json")).unwrap()).unwrap();
+    assert!(json["method"]["timing"].as_str().unwrap().starts_with("in-process"));
 }
 
 #[test]

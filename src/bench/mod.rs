@@ -39,6 +39,23 @@ pub struct BenchScene {
     /// The file stem (`bench96`) or the generator's label (`gen-pk16-s96`).
     pub name: String,
     pub scene: Scene,
+    /// The scene's file, which whole-process timing ([`Plan::process`])
+    /// hands to `sphere render`.
+    pub file: Option<std::path::PathBuf>,
+}
+
+/// Whole-process timing: each timed render is a `sphere render` child
+/// process, timed from its start to its exit, as a user times it (loading
+/// the scene, starting threads, preparing, rendering, writing the image).
+#[derive(Clone, Debug)]
+pub struct Process {
+    /// The `sphere` binary to run (the running one, for `sphere bench`).
+    pub binary: std::path::PathBuf,
+    /// Where the children write their images and statistics.
+    pub dir: std::path::PathBuf,
+    /// The image format they write: `ppm` (what the peer tracers write),
+    /// `png` or `exr`.
+    pub format: String,
 }
 
 /// Everything to run.
@@ -67,6 +84,8 @@ pub struct Plan {
     pub warmup: usize,
     /// Seed of the order within rounds.
     pub seed: u64,
+    /// Time whole `sphere render` processes instead of in-process renders.
+    pub process: Option<Process>,
 }
 
 /// One configuration: which scene, size, engine, precision, threads and
@@ -149,6 +168,9 @@ pub struct Ratio {
     pub b: Config,
     /// Median and interval of `t_a / t_b` over the rounds both ran.
     pub speedup: Interval,
+    /// The exact sign test's p-value of "neither is faster" over those
+    /// rounds ([`stats::sign_test`]): below 0.05, the times differ.
+    pub p_value: f64,
 }
 
 /// How the numbers were taken, recorded with them.
@@ -161,6 +183,8 @@ pub struct Method {
     pub order_seed: u64,
     pub rounds: usize,
     pub order: &'static str,
+    /// What a time is: the in-process render or the whole process.
+    pub timing: String,
     pub interval: &'static str,
     pub ratio: &'static str,
 }
@@ -237,6 +261,14 @@ impl Plan {
         {
             return Err(usage(format!("--max-seconds: must be > 0, got {s}")));
         }
+        if let Some(p) = &self.process {
+            if !["ppm", "png", "exr"].contains(&p.format.as_str()) {
+                return Err(usage(format!("--process: the output format is ppm, png or exr, got \"{}\"", p.format)));
+            }
+            if let Some(s) = self.scenes.iter().find(|s| s.file.is_none()) {
+                return Err(usage(format!("--process: scene {} has no file to hand to `sphere render`", s.name)));
+            }
+        }
         Ok(())
     }
 
@@ -304,8 +336,16 @@ pub fn run(plan: &Plan, event: &mut dyn FnMut(Event)) -> Result<Report> {
             culling: Culling::from_name(c.culling).unwrap_or(Culling::DEFAULT),
             specialize: true,
         };
-        let r = engine::render(s, &settings, &options, &|_| {})?;
-        Ok((r.stats.wall_time.as_secs_f64(), r.stats.counters))
+        match &plan.process {
+            None => {
+                let r = engine::render(s, &settings, &options, &|_| {})?;
+                Ok((r.stats.wall_time.as_secs_f64(), r.stats.counters))
+            }
+            Some(p) => {
+                let file = plan.scenes[scene].file.as_deref().expect("checked by Plan::check");
+                time_process(p, file, c)
+            }
+        }
     };
 
     let mut rng = Rng::new(plan.seed);
@@ -370,7 +410,8 @@ pub fn run(plan: &Plan, event: &mut dyn FnMut(Event)) -> Result<Report> {
         for (j, (_, b)) in configs.iter().enumerate() {
             let Some(factor) = one_factor_apart(plan, a, b) else { continue };
             if let Some(speedup) = paired_speedup(&times[i], &times[j]) {
-                ratios.push(Ratio { factor, a: a.clone(), b: b.clone(), speedup });
+                let p_value = stats::sign_test(&times[i], &times[j]);
+                ratios.push(Ratio { factor, a: a.clone(), b: b.clone(), speedup, p_value });
             }
         }
     }
@@ -388,10 +429,59 @@ pub fn run(plan: &Plan, event: &mut dyn FnMut(Event)) -> Result<Report> {
         order_seed: plan.seed,
         rounds,
         order: "interleaved: each round times every active configuration once, in an order shuffled per round",
+        timing: match &plan.process {
+            None => {
+                "in-process: the render's wall time (threads, preparation, bands), without loading or writing".into()
+            }
+            Some(p) => format!(
+                "whole process: `sphere render` from spawn to exit (load, render, write a .{}), as a user times it",
+                p.format
+            ),
+        },
         interval: "distribution-free order-statistic interval of the median (binomial with p = 1/2)",
-        ratio: "speed-up of b over a: median of t_a / t_b over the rounds both ran, with the same interval",
+        ratio: "speed-up of b over a: median of t_a / t_b over the rounds both ran, with the same interval; \
+                p_value: exact two-sided sign test of the paired times",
     };
     Ok(Report { machine, method, configs: results, ratios })
+}
+
+/// Runs `sphere render` for configuration `c` of the scene in `file` as a
+/// child process and returns its time from spawn to exit, with the work
+/// its `--stats-json` reports.
+fn time_process(p: &Process, file: &std::path::Path, c: &Config) -> Result<(f64, Counters)> {
+    let image = p.dir.join(format!("bench.{}", p.format));
+    let stats = p.dir.join("bench-stats.json");
+    let mut command = std::process::Command::new(&p.binary);
+    command.arg("render").arg(file).arg("-o").arg(&image).arg("--stats-json").arg(&stats);
+    command.args(["--size", &format!("{}x{}", c.width, c.height), "--engine", &c.engine]);
+    command.args(["--precision", c.precision, "--threads", &c.threads.to_string(), "--stepping", c.stepping]);
+    if c.culling != "-" {
+        command.args(["--culling", c.culling]);
+    }
+    command.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped());
+    let failed = |message: String| Error::Io { file: p.binary.display().to_string(), message };
+    let start = std::time::Instant::now();
+    let out = command.output().map_err(|e| failed(format!("cannot run: {e}")))?;
+    let seconds = start.elapsed().as_secs_f64();
+    if !out.status.success() {
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        return Err(failed(format!("{} failed ({}): {}", c.label(), out.status, stderr.trim())));
+    }
+    let text = std::fs::read_to_string(&stats).map_err(|e| Error::io(&stats, &e))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| failed(format!("unreadable --stats-json output: {e}")))?;
+    let n = |key: &str| v[key].as_u64().unwrap_or(0);
+    let counters = Counters {
+        primary_rays: n("primary_rays"),
+        shadow_rays: n("shadow_rays"),
+        reflection_rays: n("reflection_rays"),
+        steps: n("steps"),
+        sdf_evals: n("sdf_evals"),
+        flops: n("flops"),
+        ..Counters::default()
+    };
+    let _ = std::fs::remove_file(&image);
+    Ok((seconds, counters))
 }
 
 /// Whether `a` and `b` agree on everything but `factor` ("engine+culling"
@@ -462,7 +552,7 @@ mod tests {
 
     fn plan() -> Plan {
         Plan {
-            scenes: vec![BenchScene { name: "tiny".into(), scene: tiny() }],
+            scenes: vec![BenchScene { name: "tiny".into(), scene: tiny(), file: None }],
             sizes: vec![(8, 4), (6, 3)],
             engines: vec!["baseline".into(), "simd".into()],
             precisions: vec![Precision::F64, Precision::F32],
@@ -475,6 +565,7 @@ mod tests {
             max_seconds: None,
             warmup: 1,
             seed: 1,
+            process: None,
         }
     }
 

@@ -179,13 +179,25 @@ fn ratio_line(r: &Ratio) -> String {
     };
     let s = &r.speedup;
     format!(
-        "{} {} {fixed}: {from} -> {to}  {}x {}  ({} pairs)",
+        "{} {} {fixed}: {from} -> {to}  {}x {}  ({} pairs, sign test p = {})",
         a.scene,
         size(a),
         ratio(s.median),
         interval(s, ratio),
-        s.n
+        s.n,
+        p_value(r.p_value)
     )
+}
+
+/// A p-value to two digits (`0.11`, `3.9e-3`, `1`).
+fn p_value(p: f64) -> String {
+    if p >= 0.995 {
+        "1".into()
+    } else if p >= 0.01 {
+        format!("{p:.2}")
+    } else {
+        format!("{p:.1e}")
+    }
 }
 
 fn csv_field(s: &str) -> String {

@@ -72,6 +72,29 @@ pub fn median_ci(xs: &[f64], level: f64) -> Option<Interval> {
     Some(Interval { median, low: s[lo - 1], high: s[hi - 1], level: coverage, n: s.len() })
 }
 
+/// Whether paired times differ: the two-sided exact sign test of the pairs
+/// `(a[i], b[i])`. Under "neither is faster" each pair is as likely to
+/// have `a > b` as `a < b`, so the count of `a > b` among the `n` pairs
+/// that are not tied is Binomial(n, 1/2); the p-value is the probability
+/// of a count at least as far from n/2 (1 when no pair differs). Like the
+/// interval, it assumes nothing about the times' distribution, only that
+/// rounds are independent.
+pub fn sign_test(a: &[f64], b: &[f64]) -> f64 {
+    let (mut above, mut below) = (0, 0);
+    for (x, y) in a.iter().zip(b) {
+        match x.partial_cmp(y) {
+            Some(std::cmp::Ordering::Greater) => above += 1,
+            Some(std::cmp::Ordering::Less) => below += 1,
+            _ => {}
+        }
+    }
+    let n = above + below;
+    if n == 0 {
+        return 1.0;
+    }
+    (2.0 * binomial_half_cdf(n, above.min(below))).min(1.0)
+}
+
 fn sorted(xs: &[f64]) -> Vec<f64> {
     let mut s = xs.to_vec();
     s.sort_by(f64::total_cmp);
@@ -146,6 +169,24 @@ mod tests {
         assert_eq!(median_ci(&[], 0.95), None);
         let one = median_ci(&[2.0], 0.95).unwrap();
         assert_eq!((one.median, one.low, one.high), (2.0, 2.0, 2.0));
+    }
+
+    #[test]
+    fn sign_test_against_hand_counts() {
+        // 10 pairs, all a > b: 2 / 2^10.
+        let a: Vec<f64> = (0..10).map(|i| 2.0 + i as f64).collect();
+        let b: Vec<f64> = (0..10).map(|i| 1.0 + i as f64).collect();
+        close(sign_test(&a, &b), 2.0 / 1024.0);
+        close(sign_test(&b, &a), 2.0 / 1024.0);
+        // 8 above, 2 below: 2 (C(10,0) + C(10,1) + C(10,2)) / 2^10 = 112/1024.
+        let mut c = b.clone();
+        c[0] = 5.0;
+        c[1] = 7.0;
+        close(sign_test(&a, &c), 112.0 / 1024.0);
+        // Ties do not count; five each way is no evidence at all.
+        close(sign_test(&[1.0, 2.0, 3.0], &[1.0, 2.0, 3.0]), 1.0);
+        let up_down: Vec<f64> = (0..10).map(|i| if i % 2 == 0 { 3.0 } else { 1.0 }).collect();
+        close(sign_test(&up_down, &[2.0; 10]), 1.0);
     }
 
     #[test]
