@@ -1,4 +1,6 @@
-//! The image a render produces: linear RGB plus the AOV layers.
+//! The image a render produces: linear RGB plus the AOV layers, and where
+//! a render puts it ([`Film`]): the whole image in memory, or 8-bit rows
+//! handed on as they are finished.
 
 /// Everything recorded for one pixel: ten `f32`s in the order of
 /// [`Pixel::CHANNELS`] (`repr(C)`, so that a film is one flat float array
@@ -66,6 +68,28 @@ impl Image {
     pub fn into_channels(self) -> Vec<f32> {
         bytemuck::allocation::cast_vec(self.pixels)
     }
+}
+
+/// Where a render puts its pixels: no more than its output needs.
+pub enum Film<'a> {
+    /// The whole image in memory with every AOV (40 bytes a pixel): what
+    /// EXR output, the library's [`render`](crate::render) and the Python
+    /// API need.
+    Whole(Image),
+    /// Only 8-bit sRGB, the rows handed on in order as they are finished:
+    /// what PNG and PPM output need, in memory of a few rows whatever the
+    /// image's size.
+    Rows(RowSink<'a>),
+}
+
+/// The receiver of a [`Film::Rows`] render.
+pub struct RowSink<'a> {
+    /// The exposure of the tone map ([`crate::output::tone_map`]).
+    pub exposure: f64,
+    /// Takes the next rows, top to bottom: `3 × width` bytes a row, RGB.
+    /// Called on one thread, never concurrently; an error stops the render
+    /// and is its result.
+    pub write: &'a mut (dyn FnMut(&[u8]) -> crate::Result<()> + Send),
 }
 
 #[cfg(test)]

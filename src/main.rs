@@ -232,7 +232,9 @@ fn render(args: RenderArgs) -> Result<(), Error> {
         output::check_writable(path)?;
     }
     engine::by_name(&args.engine)?;
+    let loading = Instant::now();
     let scene = Scene::load(&args.scene)?;
+    let load_time = loading.elapsed();
     let settings = apply_overrides(scene.settings.clone(), &args)?;
     let options = RenderOptions {
         engine: args.engine.clone(),
@@ -250,24 +252,35 @@ fn render(args: RenderArgs) -> Result<(), Error> {
     let record = |r: u32| {
         rows.fetch_max(r, Ordering::Relaxed);
     };
-    let render = std::thread::scope(|s| {
-        let worker = s.spawn(|| engine::render(&scene, &settings, &options, &record));
+    // PNG and PPM are written as the render goes; the file appears when done.
+    let rendering = Instant::now();
+    let stats = std::thread::scope(|s| {
+        let worker = s.spawn(|| output::render_to_file(&out, &scene, &settings, &options, &record));
         show_progress(&worker, &rows, settings.height);
         worker.join().expect("the render thread panicked")
     })?;
+    // What the output took besides the render: an EXR's whole write, the
+    // end of a PNG's stream.
+    let write_time = rendering.elapsed().saturating_sub(stats.wall_time);
 
-    output::write_image(&out, &render.image, settings.exposure)?;
     if args.stats {
         println!("engine: {} ({})", options.engine, options.precision.name());
         println!("image: {}x{}, spp {}x{}", settings.width, settings.height, settings.spp, settings.spp);
-        println!("{}", render.stats.report(settings.width as u64 * settings.height as u64));
+        println!("{}", stats.report(settings.width as u64 * settings.height as u64));
+        println!(
+            "loading the scene: {:.3} s; writing after the render: {:.3} s",
+            load_time.as_secs_f64(),
+            write_time.as_secs_f64()
+        );
     }
     if let Some(path) = &args.stats_json {
-        let mut v = render.stats.to_json(settings.width as u64 * settings.height as u64);
+        let mut v = stats.to_json(settings.width as u64 * settings.height as u64);
         v["engine"] = options.engine.clone().into();
         v["precision"] = options.precision.name().into();
         v["culling"] = options.culling.name().into();
         v["settings"] = settings.to_json();
+        v["load_time"] = load_time.as_secs_f64().into();
+        v["write_time"] = write_time.as_secs_f64().into();
         let text = format!("{v:#}\n");
         if path.as_os_str() == "-" {
             print!("{text}");
@@ -276,7 +289,7 @@ fn render(args: RenderArgs) -> Result<(), Error> {
                 .map_err(|e| Error::Io { file: path.display().to_string(), message: e.to_string() })?;
         }
     }
-    eprintln!("wrote {} ({:.3} s)", out.display(), render.stats.wall_time.as_secs_f64());
+    eprintln!("wrote {} ({:.3} s)", out.display(), stats.wall_time.as_secs_f64());
     Ok(())
 }
 

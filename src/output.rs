@@ -4,10 +4,15 @@
 //! Every writer goes to a temporary file beside the target and renames it
 //! into place, so a failed or interrupted write never leaves a partial image.
 
+use crate::engine::{self, RenderOptions};
 use crate::error::{Error, Result};
-use crate::film::Image;
+use crate::film::{Film, Image, RowSink};
+use crate::scene::Scene;
+use crate::settings::Settings;
+use crate::stats::Stats;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
@@ -93,8 +98,6 @@ pub fn srgb8(image: &Image, exposure: f64) -> Vec<u8> {
     image.pixels.iter().flat_map(|p| p.rgb.map(|c| map.level(c))).collect()
 }
 
-/// Writes `image` to `path` in the format its extension names; `exposure`
-/// applies to the 8-bit formats' tone map (the EXR stores radiance as is).
 /// Refuses an output path that cannot be written, before any work is spent
 /// on it: its folder must exist and take a new file (probed by creating and
 /// removing one), and the path must not be a folder.
@@ -117,15 +120,57 @@ pub fn check_writable(path: &Path) -> Result<()> {
     }
 }
 
+/// Writes `image` to `path` in the format its extension names; `exposure`
+/// applies to the 8-bit formats' tone map (the EXR stores radiance as is).
 pub fn write_image(path: &Path, image: &Image, exposure: f64) -> Result<()> {
-    let format = Format::from_path(path)?;
+    match Format::from_path(path)? {
+        Format::Exr => atomically(path, |tmp| write_exr(tmp, image)),
+        format => {
+            let map = ToneMap::new(exposure);
+            let row = image.width as usize;
+            write_8bit(path, format, image.width, image.height, |write| {
+                let mut bytes = Vec::with_capacity(row * 3);
+                for pixels in image.pixels.chunks(row.max(1)) {
+                    bytes.clear();
+                    bytes.extend(pixels.iter().flat_map(|p| p.rgb.map(|c| map.level(c))));
+                    write(&bytes)?;
+                }
+                Ok(())
+            })
+        }
+    }
+}
+
+/// Renders `scene` into the image file `path` (the format by its
+/// extension) holding no more than the format needs: an EXR takes the whole
+/// film with its AOVs; PNG and PPM take 8-bit rows, tone-mapped and encoded
+/// as bands finish, so that memory stays a few rows deep at any size. The
+/// file appears only once complete.
+pub fn render_to_file(
+    path: &Path,
+    scene: &Scene,
+    settings: &Settings,
+    options: &RenderOptions,
+    progress: &(dyn Fn(u32) + Sync),
+) -> Result<Stats> {
+    match Format::from_path(path)? {
+        Format::Exr => {
+            let render = engine::render(scene, settings, options, progress)?;
+            write_image(path, &render.image, settings.exposure)?;
+            Ok(render.stats)
+        }
+        format => write_8bit(path, format, settings.width, settings.height, |write| {
+            let mut film = Film::Rows(RowSink { exposure: settings.exposure, write });
+            engine::render_into(scene, settings, options, progress, &AtomicBool::new(false), &mut film)
+        }),
+    }
+}
+
+/// Writes `path` through a temporary file beside it, renamed into place
+/// once `write` has succeeded and removed otherwise.
+fn atomically<T>(path: &Path, write: impl FnOnce(&Path) -> Result<T>) -> Result<T> {
     let tmp = temporary_path(path);
-    let written = match format {
-        Format::Png => write_png(&tmp, image, exposure),
-        Format::Ppm => write_ppm(&tmp, image, exposure),
-        Format::Exr => write_exr(&tmp, image),
-    };
-    let result = written.and_then(|()| std::fs::rename(&tmp, path).map_err(|e| Error::io(path, &e)));
+    let result = write(&tmp).and_then(|v| std::fs::rename(&tmp, path).map(|()| v).map_err(|e| Error::io(path, &e)));
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
@@ -137,24 +182,48 @@ fn temporary_path(path: &Path) -> PathBuf {
     path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
 }
 
-fn write_png(path: &Path, image: &Image, exposure: f64) -> Result<()> {
-    let bytes = srgb8(image, exposure);
-    image::save_buffer_with_format(
-        path,
-        &bytes,
-        image.width,
-        image.height,
-        image::ColorType::Rgb8,
-        image::ImageFormat::Png,
-    )
-    .map_err(|e| Error::Io { file: path.display().to_string(), message: e.to_string() })
-}
+/// The writer of 8-bit rows that [`write_8bit`] hands out.
+type WriteRows<'a> = dyn FnMut(&[u8]) -> Result<()> + Send + 'a;
 
-fn write_ppm(path: &Path, image: &Image, exposure: f64) -> Result<()> {
-    let mut out = Vec::with_capacity(image.pixels.len() * 3 + 32);
-    write!(out, "P6\n{} {}\n255\n", image.width, image.height).expect("writing to a Vec cannot fail");
-    out.extend_from_slice(&srgb8(image, exposure));
-    std::fs::write(path, out).map_err(|e| Error::io(path, &e))
+/// Writes a PNG or PPM of `width × height` whose 8-bit RGB rows `produce`
+/// hands, top to bottom, to the writer it is given: the rows go to the
+/// encoder as they come; nothing of the image is held here.
+fn write_8bit<T>(
+    path: &Path,
+    format: Format,
+    width: u32,
+    height: u32,
+    produce: impl FnOnce(&mut WriteRows) -> Result<T>,
+) -> Result<T> {
+    atomically(path, |tmp| {
+        let file = std::fs::File::create(tmp).map_err(|e| Error::io(tmp, &e))?;
+        let out = std::io::BufWriter::with_capacity(1 << 16, file);
+        let io = |e: std::io::Error| Error::io(tmp, &e);
+        let encoding = |e: png::EncodingError| Error::Io { file: tmp.display().to_string(), message: e.to_string() };
+        match format {
+            Format::Ppm => {
+                let mut out = out;
+                write!(out, "P6\n{width} {height}\n255\n").map_err(io)?;
+                let value = produce(&mut |rows: &[u8]| out.write_all(rows).map_err(io))?;
+                out.flush().map_err(io)?;
+                Ok(value)
+            }
+            Format::Png => {
+                // The `image` crate's defaults: balanced compression, the
+                // adaptive filter.
+                let mut encoder = png::Encoder::new(out, width, height);
+                encoder.set_color(png::ColorType::Rgb);
+                encoder.set_depth(png::BitDepth::Eight);
+                encoder.set_compression(png::Compression::Balanced);
+                encoder.set_filter(png::Filter::Adaptive);
+                let mut stream = encoder.write_header().map_err(encoding)?.into_stream_writer().map_err(encoding)?;
+                let value = produce(&mut |rows: &[u8]| stream.write_all(rows).map_err(io))?;
+                stream.finish().map_err(encoding)?;
+                Ok(value)
+            }
+            Format::Exr => unreachable!("an EXR is not 8-bit"),
+        }
+    })
 }
 
 /// Writes the film straight from `image`: the writer asks for each pixel as

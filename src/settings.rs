@@ -104,26 +104,34 @@ pub mod limits {
     pub const MAX_SPP: u32 = 64;
     pub const MAX_DEPTH: u32 = 64;
     pub const MAX_STEPS: u32 = 10_000_000;
-    /// Bytes the image buffers of one pixel take: the film's pixel, so that
-    /// a new layer is counted.
+    /// Bytes a whole film takes a pixel: the film's pixel, so that a new
+    /// layer is counted.
     pub const BYTES_PER_PIXEL: u64 = std::mem::size_of::<crate::film::Pixel>() as u64;
 }
 
-/// Checks a resolution before anything is allocated for it: each side in
-/// 1..=[`limits::MAX_SIDE`], and the image buffers within the memory the
-/// machine has available. Returns the reason on failure.
+/// Checks a resolution: each side in 1..=[`limits::MAX_SIDE`]. Returns the
+/// reason on failure. Memory depends on the output (a PNG or PPM render
+/// holds a few rows at any size); [`check_film`] checks a whole film.
 pub fn check_resolution(width: u64, height: u64) -> Result<(), String> {
     for (name, v) in [("width", width), ("height", height)] {
         if v == 0 || v > limits::MAX_SIDE as u64 {
             return Err(format!("{name} must be in 1..={}, got {v}", limits::MAX_SIDE));
         }
     }
+    Ok(())
+}
+
+/// Checks, before it is allocated, that a whole film of `width × height`
+/// (every AOV: what EXR output and the library's `render` hold) fits in
+/// the memory the machine has available. Returns the reason on failure.
+pub fn check_film(width: u64, height: u64) -> Result<(), String> {
     let bytes = width * height * limits::BYTES_PER_PIXEL;
     if let Some(available) = available_memory()
         && bytes > available
     {
         return Err(format!(
-            "{width}x{height} needs {:.1} GiB for the image buffers, more than the {:.1} GiB of memory available",
+            "{width}x{height} needs {:.1} GiB for the whole film (every AOV, as EXR output and the library's \
+             render hold it), more than the {:.1} GiB of memory available; a PNG or PPM output holds only a few rows",
             bytes as f64 / GIB,
             available as f64 / GIB
         ));

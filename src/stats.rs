@@ -61,7 +61,13 @@ impl AddAssign for Counters {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Stats {
     pub counters: Counters,
+    /// The whole render: `prepare_time`, then the bands (and, for a PNG or
+    /// PPM, the encoding of their rows, which goes on beside them).
     pub wall_time: Duration,
+    /// Of `wall_time`, what came before the first band: starting the
+    /// threads and the engine's preparation of the scene (bounds, ball
+    /// hierarchy, plane tree, walls).
+    pub prepare_time: Duration,
     pub threads: usize,
 }
 
@@ -73,7 +79,7 @@ impl Stats {
         let per = |a: u64, b: u64| if b == 0 { 0.0 } else { a as f64 / b as f64 };
         let secs = self.wall_time.as_secs_f64();
         format!(
-            "wall time: {secs:.3} s ({threads} threads)\n\
+            "wall time: {secs:.3} s ({threads} threads), {prep:.3} s of it preparing the scene\n\
              rays: {rays} (primary {p}, shadow {s}, reflection {r})\n\
              march steps: {steps} ({spr:.2} per ray){occupancy}\n\
              sdf evaluations: {evals} ({epp:.1} per pixel)\n\
@@ -82,6 +88,7 @@ impl Stats {
              stalled steps (the ray did not move): {stalls}\n\
              rays per second: {rps:.3e}",
             threads = self.threads,
+            prep = self.prepare_time.as_secs_f64(),
             p = c.primary_rays,
             s = c.shadow_rays,
             r = c.reflection_rays,
@@ -109,6 +116,7 @@ impl Stats {
         let c = &self.counters;
         serde_json::json!({
             "wall_time": self.wall_time.as_secs_f64(),
+            "prepare_time": self.prepare_time.as_secs_f64(),
             "threads": self.threads,
             "pixels": pixels,
             "rays": c.rays(),

@@ -38,9 +38,14 @@ fn outputs(dir: &Path) -> Vec<String> {
 /// Runs a render that must fail as bad input: exit code 2, one line on
 /// stderr containing `expected`, and nothing written.
 fn assert_refused(scene_text: &str, extra: &[&str], expected: &str) {
+    assert_refused_writing("out.png", scene_text, extra, expected)
+}
+
+/// [`assert_refused`] of a render to `output`.
+fn assert_refused_writing(output: &str, scene_text: &str, extra: &[&str], expected: &str) {
     let dir = tempfile::tempdir().unwrap();
     write(dir.path(), "bad.json", scene_text);
-    let mut args = vec!["render", "bad.json", "-o", "out.png"];
+    let mut args = vec!["render", "bad.json", "-o", output];
     args.extend_from_slice(extra);
     let out = sphere(&args, dir.path());
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -104,7 +109,10 @@ fn stats_json_has_the_figures_of_stats() {
     assert_eq!(v["threads"], 1);
     assert_eq!(v["precision"], "f32");
     assert_eq!(v["settings"]["width"], 20);
-    assert!(v["wall_time"].as_f64().unwrap() > 0.0);
+    let (wall, prepare) = (v["wall_time"].as_f64().unwrap(), v["prepare_time"].as_f64().unwrap());
+    assert!(wall > 0.0 && (0.0..=wall).contains(&prepare), "prepare {prepare} s of the render's {wall} s");
+    assert!(v["load_time"].as_f64().unwrap() > 0.0 && v["write_time"].as_f64().unwrap() >= 0.0);
+    assert!(text.contains("of it preparing the scene") && text.contains("loading the scene: "), "{text}");
     let steps = v["steps"].as_u64().unwrap();
     assert!(steps > 0 && text.contains(&format!("march steps: {steps} ")), "{steps} vs {text}");
     let evals = v["sdf_evals"].as_u64().unwrap();
@@ -241,8 +249,9 @@ fn zero_and_absurd_resolutions() {
     assert_refused(&SCENE.replace("\"width\": 32", "\"width\": 0"), &[], "render.width: must be in 1..=32768, got 0");
     assert_refused(SCENE, &["--size", "0x10"], "--size: width must be in 1..=32768, got 0");
     assert_refused(SCENE, &["--size", "100000x10"], "--size: width must be in 1..=32768");
-    // Within the per-side limit but far more than this machine's memory.
-    assert_refused(SCENE, &["--size", "32768x32768"], "more than the");
+    // Within the per-side limit, but a whole film (EXR) of it is far more
+    // than this machine's memory (a PNG holds a few rows at any size).
+    assert_refused_writing("big.exr", SCENE, &["--size", "32768x32768"], "more than the");
     assert_refused(SCENE, &["--size", "big"], "--size: expected WIDTHxHEIGHT");
 }
 
@@ -317,4 +326,43 @@ fn a_scene_that_is_not_utf8_is_bad_input() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.trim(), "error: latin1.json: not UTF-8 text (a scene file is JSON)");
     assert!(outputs(dir.path()).is_empty());
+}
+
+/// A PNG or PPM of any size renders in 4 bytes a pixel of address space
+/// (`ulimit -v` on the process), a tenth of what the whole film would take:
+/// the rows are tone-mapped and encoded as bands finish. The EXR of the
+/// same render, which holds the whole film, cannot start under that limit
+/// (so the limit does bind) and leaves no file.
+#[cfg(target_os = "linux")]
+#[test]
+fn png_and_ppm_of_any_size_fit_in_four_bytes_a_pixel() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "s.json", SCENE);
+    let (w, h) = (3840_u64, 2160_u64);
+    let ceiling_kib = 4 * w * h / 1024;
+    let limited = |output: &str| {
+        let script = format!(
+            "ulimit -v {ceiling_kib} && exec \"$0\" render s.json --size {w}x{h} --threads 2 --shadows none -o {output}"
+        );
+        Command::new("sh")
+            .args(["-c", &script, env!("CARGO_BIN_EXE_sphere")])
+            .current_dir(dir.path())
+            .output()
+            .expect("sh runs")
+    };
+    for name in ["big.png", "big.ppm"] {
+        let out = limited(name);
+        assert!(out.status.success(), "{name} under {ceiling_kib} KiB: {}", String::from_utf8_lossy(&out.stderr));
+    }
+    let png = image::open(dir.path().join("big.png")).unwrap().to_rgb8();
+    assert_eq!(png.dimensions(), (w as u32, h as u32));
+    let ppm = std::fs::read(dir.path().join("big.ppm")).unwrap();
+    let header = format!("P6\n{w} {h}\n255\n");
+    assert_eq!(&ppm[..header.len()], header.as_bytes());
+    assert!(ppm[header.len()..] == *png.as_raw(), "the PPM and the PNG hold the same pixels");
+    let out = limited("big.exr");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "a whole film of {w}x{h} under {ceiling_kib} KiB: {stderr}");
+    assert!(stderr.contains("cannot allocate the whole film"), "{stderr}");
+    assert_eq!(outputs(dir.path()), ["big.png", "big.ppm"]);
 }

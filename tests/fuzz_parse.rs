@@ -1058,14 +1058,11 @@ fn absurd_requests_are_refused_before_allocating() {
     for (text, path) in &cases {
         expect_invalid(text, path);
     }
-    // 32768 x 32768 is within the per-side limit; whether it fits depends on
-    // the machine's memory, but it must never be allocated by the loader.
+    // 32768 x 32768 is within the per-side limit (whether a whole film of
+    // it fits is the render's question), and the loader allocates nothing
+    // for it.
     let text = scene_with("[]", r#", "render": {"width": 32768, "height": 32768}"#);
-    if check_resolution(32768, 32768).is_ok() {
-        assert_eq!(check(&text, FILE), Ok(Verdict::Ok));
-    } else {
-        expect_invalid(&text, "render");
-    }
+    assert_eq!(check(&text, FILE), Ok(Verdict::Ok));
 }
 
 #[test]

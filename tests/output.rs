@@ -67,3 +67,91 @@ fn exr_png_and_ppm_hold_the_render() {
     names.sort();
     assert_eq!(names, ["t.exr", "t.png", "t.ppm"]);
 }
+
+/// The rows a PNG or PPM render streams to its file are the tone map of
+/// the whole film, in order, whatever the engine and the threads: a tall
+/// image has many more bands than the threads may run ahead of the writer
+/// (`bands::window`), so bands finish out of order and wait.
+#[test]
+fn streamed_outputs_are_the_tone_map_of_the_whole_film() {
+    let mut scene = Scene::from_json(SCENE, "t.json").unwrap();
+    scene.settings.width = 37;
+    scene.settings.height = 150;
+    scene.settings.exposure = 1.5;
+    let dir = tempfile::tempdir().unwrap();
+    for engine in ["baseline", "simd"] {
+        for threads in [1, 2, 3] {
+            let options = RenderOptions { engine: engine.into(), threads: Some(threads), ..RenderOptions::default() };
+            let whole = render(&scene, &scene.settings, &options, &|_| {}).unwrap();
+            let expected = output::srgb8(&whole.image, 1.5);
+            let png_path = dir.path().join("s.png");
+            let stats = output::render_to_file(&png_path, &scene, &scene.settings, &options, &|_| {}).unwrap();
+            assert_eq!(stats.counters, whole.stats.counters, "{engine}, {threads} threads: the same work");
+            let png = image::open(&png_path).unwrap().to_rgb8();
+            assert_eq!(png.dimensions(), (37, 150));
+            assert!(png.as_raw() == &expected, "{engine}, {threads} threads: the PNG is not the film's tone map");
+            let ppm_path = dir.path().join("s.ppm");
+            output::render_to_file(&ppm_path, &scene, &scene.settings, &options, &|_| {}).unwrap();
+            let ppm = std::fs::read(&ppm_path).unwrap();
+            let header = b"P6\n37 150\n255\n";
+            assert_eq!(&ppm[..header.len()], header);
+            assert!(ppm[header.len()..] == expected, "{engine}, {threads} threads: the PPM is not the film's tone map");
+        }
+    }
+}
+
+/// A row sink that fails stops the render with its error (the threads
+/// neither hang waiting for the writer nor go on rendering), and a
+/// cancelled streamed render ends as cancelled.
+#[test]
+fn a_failing_row_sink_or_a_cancel_stops_a_streamed_render() {
+    use sphere::film::{Film, RowSink};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let mut scene = Scene::from_json(SCENE, "t.json").unwrap();
+    scene.settings.width = 16;
+    scene.settings.height = 400;
+    for threads in [1, 2] {
+        let options = RenderOptions { threads: Some(threads), ..RenderOptions::default() };
+        let mut calls = 0;
+        let mut write = |_: &[u8]| -> sphere::Result<()> {
+            calls += 1;
+            if calls == 5 {
+                Err(sphere::Error::Io { file: "sink".into(), message: "disk full".into() })
+            } else {
+                Ok(())
+            }
+        };
+        let rows = std::sync::atomic::AtomicU32::new(0);
+        let progress = |r: u32| {
+            rows.fetch_max(r, Ordering::Relaxed);
+        };
+        let mut film = Film::Rows(RowSink { exposure: 1.0, write: &mut write });
+        let never = AtomicBool::new(false);
+        let result = sphere::engine::render_into(&scene, &scene.settings, &options, &progress, &never, &mut film);
+        match result {
+            Err(sphere::Error::Io { message, .. }) => assert_eq!(message, "disk full"),
+            other => panic!("{threads} threads: expected the sink's error, got {:?}", other.map(|_| ())),
+        }
+        drop(film);
+        assert_eq!(calls, 5, "nothing is written after the failure");
+        let rendered = rows.load(Ordering::Relaxed);
+        assert!(rendered < 400, "{threads} threads: the render went on to the end ({rendered} rows)");
+
+        let cancel = AtomicBool::new(false);
+        let progress = |r: u32| {
+            if r >= 20 {
+                cancel.store(true, Ordering::Relaxed);
+            }
+        };
+        let mut written = 0;
+        let mut count = |b: &[u8]| -> sphere::Result<()> {
+            written += b.len();
+            Ok(())
+        };
+        let mut film = Film::Rows(RowSink { exposure: 1.0, write: &mut count });
+        let result = sphere::engine::render_into(&scene, &scene.settings, &options, &progress, &cancel, &mut film);
+        assert!(matches!(result, Err(sphere::Error::Cancelled)), "{threads} threads: not cancelled");
+        drop(film);
+        assert!(written < 16 * 400 * 3, "{threads} threads: every row was written after the cancel");
+    }
+}

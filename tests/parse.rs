@@ -174,8 +174,15 @@ fn bad_render_settings() {
     let with = |render: &str| error_of(&scene_with(OBJECT).replacen('{', &format!(r#"{{"render": {render},"#), 1));
     assert_eq!(with(r#"{"width": 0}"#), "test.json: render.width: must be in 1..=32768, got 0");
     assert_eq!(with(r#"{"height": 40000}"#), "test.json: render.height: must be in 1..=32768, got 40000");
-    let e = with(r#"{"width": 32768, "height": 32768}"#);
-    assert!(e.starts_with("test.json: render: 32768x32768 needs 40.0 GiB"), "{e}");
+    // Within the per-side limits: the scene loads (a PNG of it holds a few
+    // rows), and a render into a whole film refuses it before allocating.
+    let big = scene_with(OBJECT).replacen('{', r#"{"render": {"width": 32768, "height": 32768},"#, 1);
+    let scene = sphere::Scene::from_json(&big, "test.json").expect("a big image is not bad input");
+    if sphere::settings::check_film(32768, 32768).is_err() {
+        // (On a machine with more than 40 GiB free this would render.)
+        let e = sphere::render(&scene, &scene.settings, &sphere::RenderOptions::default(), &|_| {}).err().unwrap();
+        assert!(e.to_string().starts_with("32768x32768 needs 40.0 GiB for the whole film"), "{e}");
+    }
     assert_eq!(with(r#"{"spp": 0}"#), "test.json: render.spp: must be in 1..=64, got 0");
     assert!(with(r#"{"shadows": "fuzzy"}"#).starts_with("test.json: render.shadows: unknown shadows \"fuzzy\""));
     assert!(with(r#"{"soft_k": 4}"#).starts_with("test.json: render.soft_k: only applies"));

@@ -12,7 +12,8 @@
 //! the other objects.
 
 use super::{Engine, Job, Precision, render_by_bands};
-use crate::film::Image;
+use crate::error::Result;
+use crate::film::Film;
 use crate::instance::Instance;
 use crate::integrator::{Integrator, Probe, Rays, SceneDistance};
 use crate::real::Scalar;
@@ -31,21 +32,21 @@ impl Engine for Algorithmic {
         "closest-object cache: evaluate only the nearest object while no other can be nearer"
     }
 
-    fn render(&self, job: &Job) -> (Image, Counters) {
+    fn render(&self, job: &Job, film: &mut Film) -> Result<Counters> {
         match job.precision {
-            Precision::F64 => render_in::<super::F64>(job),
-            Precision::F32 => render_in::<super::F32>(job),
+            Precision::F64 => render_in::<super::F64>(job, film),
+            Precision::F32 => render_in::<super::F32>(job, film),
         }
     }
 }
 
 /// The one integrator on packets of one ray (the cache is per ray), row by
 /// row.
-fn render_in<R: Scalar>(job: &Job) -> (Image, Counters) {
+fn render_in<R: Scalar>(job: &Job, film: &mut Film) -> Result<Counters> {
     let scene = CachedScene::<R>::new(job);
     let integrator = Integrator::new(job.scene, job.settings, job.specialize, scene);
     let width = job.settings.width as usize;
-    render_by_bands(job, 1, |y0, out| integrator.band::<R>(y0, width, out))
+    render_by_bands(job, film, 1, |y0, out| integrator.band::<R>(y0, width, out))
 }
 
 /// What a ray remembers from its last full evaluation.

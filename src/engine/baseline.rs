@@ -4,7 +4,8 @@
 //! denominator of every speed-up.
 
 use super::{Engine, Job, Precision, render_by_bands};
-use crate::film::Image;
+use crate::error::Result;
+use crate::film::Film;
 use crate::instance::Instance;
 use crate::integrator::{Integrator, Probe, Rays, SceneDistance};
 use crate::real::{Real, Scalar};
@@ -25,20 +26,20 @@ impl Engine for Baseline {
         "trait objects, every object's distance at every step (the reference for speed-ups)"
     }
 
-    fn render(&self, job: &Job) -> (Image, Counters) {
+    fn render(&self, job: &Job, film: &mut Film) -> Result<Counters> {
         match job.precision {
-            Precision::F64 => render_in::<super::F64>(job),
-            Precision::F32 => render_in::<super::F32>(job),
+            Precision::F64 => render_in::<super::F64>(job, film),
+            Precision::F32 => render_in::<super::F32>(job, film),
         }
     }
 }
 
 /// The one integrator on packets of one ray, row by row.
-fn render_in<R: Scalar>(job: &Job) -> (Image, Counters) {
+fn render_in<R: Scalar>(job: &Job, film: &mut Film) -> Result<Counters> {
     let objects = ObjectList::<R>::new(job.scene, job.settings);
     let integrator = Integrator::new(job.scene, job.settings, job.specialize, objects);
     let width = job.settings.width as usize;
-    render_by_bands(job, 1, |y0, out| integrator.band::<R>(y0, width, out))
+    render_by_bands(job, film, 1, |y0, out| integrator.band::<R>(y0, width, out))
 }
 
 /// One object's distance behind dynamic dispatch.

@@ -5,19 +5,21 @@
 //! scheduled; the shapes, camera and shading are shared by all of them.
 
 mod algorithmic;
+mod bands;
 mod baseline;
 mod simd;
 
 use crate::error::{Error, Result};
-use crate::film::{Image, Pixel};
+use crate::film::{Film, Image};
 use crate::scene::Scene;
 use crate::settings::Settings;
 use crate::stats::{Counters, Stats};
-use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
-use std::time::Instant;
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 pub use algorithmic::Algorithmic;
+pub(crate) use bands::render_by_bands;
 pub use baseline::Baseline;
 pub use simd::{PlaneCulling, Simd, plane_culling};
 
@@ -112,6 +114,9 @@ pub struct Job<'a> {
     pub progress: &'a (dyn Fn(u32) + Sync),
     /// Set (from any thread) to stop: bands not yet started are skipped.
     pub cancel: &'a AtomicBool,
+    /// When the first band started (set by the band scheduler): the end of
+    /// the engine's preparation.
+    pub bands_started: OnceLock<Instant>,
 }
 
 pub trait Engine: Sync {
@@ -124,8 +129,9 @@ pub trait Engine: Sync {
     fn culls(&self) -> bool {
         false
     }
-    /// Renders on the current rayon thread pool.
-    fn render(&self, job: &Job) -> (Image, Counters);
+    /// Renders on the current rayon thread pool into `film`; fails only
+    /// when the film's row sink does.
+    fn render(&self, job: &Job, film: &mut Film) -> Result<Counters>;
 }
 
 /// The engine renders use unless told otherwise, in the library and on the
@@ -204,7 +210,30 @@ pub fn render_cancellable(
     progress: &(dyn Fn(u32) + Sync),
     cancel: &AtomicBool,
 ) -> Result<Render> {
+    let mut film = Film::Whole(Image::new(0, 0));
+    let stats = render_into(scene, settings, options, progress, cancel, &mut film)?;
+    let Film::Whole(image) = film else { unreachable!("a whole film stays whole") };
+    Ok(Render { image, stats })
+}
+
+/// Renders into `film`: a [`Film::Whole`] is replaced by the rendered
+/// image (its old contents are ignored), a [`Film::Rows`] receives the
+/// 8-bit rows in order. `progress` and `cancel` are as for
+/// [`render_cancellable`].
+pub fn render_into(
+    scene: &Scene,
+    settings: &Settings,
+    options: &RenderOptions,
+    progress: &(dyn Fn(u32) + Sync),
+    cancel: &AtomicBool,
+    film: &mut Film,
+) -> Result<Stats> {
+    let start = Instant::now();
     let engine = by_name(&options.engine)?;
+    if let Film::Whole(_) = film {
+        crate::settings::check_film(settings.width as u64, settings.height as u64)
+            .map_err(|message| Error::Usage { message })?;
+    }
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = options.threads {
         if n == 0 {
@@ -221,48 +250,12 @@ pub fn render_cancellable(
         specialize: options.specialize,
         progress,
         cancel,
+        bands_started: OnceLock::new(),
     };
-    let start = Instant::now();
-    let (image, counters) = pool.install(|| engine.render(&job));
+    let counters = pool.install(|| engine.render(&job, film))?;
     if cancel.load(Ordering::Relaxed) {
         return Err(Error::Cancelled);
     }
-    let stats = Stats { counters, wall_time: start.elapsed(), threads: pool.current_num_threads() };
-    Ok(Render { image, stats })
-}
-
-/// Renders bands of `band` rows (the last one may be lower), one band per
-/// task: for packet engines whose packets are tiles several rows high.
-/// `fill(y0, pixels)` fills the rows from `y0` on (`pixels.len() / width`
-/// of them) and returns the work it did.
-pub(crate) fn render_by_bands<F>(job: &Job, band: u32, fill: F) -> (Image, Counters)
-where
-    F: Fn(u32, &mut [Pixel]) -> Counters + Sync,
-{
-    let (w, h) = (job.settings.width, job.settings.height);
-    let band = band.max(1);
-    let mut image = Image::new(w, h);
-    let done = AtomicU32::new(0);
-    let counters = image
-        .pixels
-        .par_chunks_mut((w * band) as usize)
-        .with_max_len(1)
-        .enumerate()
-        .map(|(i, pixels)| {
-            if job.cancel.load(Ordering::Relaxed) {
-                return Counters::default();
-            }
-            let mut c = fill(i as u32 * band, pixels);
-            // This band's operations, counted on this thread (0 unless
-            // built with the `flops` feature).
-            c.flops += crate::flops::take();
-            let rows = (pixels.len() / w as usize) as u32;
-            (job.progress)(done.fetch_add(rows, Ordering::Relaxed) + rows);
-            c
-        })
-        .reduce(Counters::default, |mut a, b| {
-            a += b;
-            a
-        });
-    (image, counters)
+    let prepare_time = job.bands_started.get().map_or(Duration::ZERO, |t| t.duration_since(start));
+    Ok(Stats { counters, wall_time: start.elapsed(), prepare_time, threads: pool.current_num_threads() })
 }

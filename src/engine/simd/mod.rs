@@ -37,7 +37,8 @@ mod exact;
 
 use super::{Culling, Engine, Job, Precision, render_by_bands};
 use crate::bvh::Bvh;
-use crate::film::Image;
+use crate::error::Result;
+use crate::film::Film;
 use crate::instance::Instance;
 use crate::integrator::{Integrator, OFFSET_EPSILONS, Probe, Rays, SceneDistance};
 use crate::planes::{HalfSpace, PlaneTree};
@@ -69,8 +70,8 @@ impl Engine for Simd {
         true
     }
 
-    fn render(&self, job: &Job) -> (Image, Counters) {
-        render_with(job, Isa::choose())
+    fn render(&self, job: &Job, film: &mut Film) -> Result<Counters> {
+        render_with(job, film, Isa::choose())
     }
 }
 
@@ -96,17 +97,17 @@ pub fn plane_culling(scene: &Scene) -> PlaneCulling {
 
 /// Renders with the lanes of `isa`, one band of packet tiles per task, with
 /// the culling strategy `job.culling` names.
-pub(crate) fn render_with(job: &Job, isa: Isa) -> (Image, Counters) {
+pub(crate) fn render_with(job: &Job, film: &mut Film, isa: Isa) -> Result<Counters> {
     let prepared = Prepared::new(job.scene, job.settings, job.culling, job.specialize);
     match job.culling {
-        Culling::Off => run(job, isa, Culled(Unculled { scene: &prepared })),
-        Culling::Exact => run(job, isa, Culled(Exact { scene: &prepared })),
-        Culling::Bounded => run(job, isa, Culled(Bounded::new(&prepared, job.settings))),
+        Culling::Off => run(job, film, isa, Culled(Unculled { scene: &prepared })),
+        Culling::Exact => run(job, film, isa, Culled(Exact { scene: &prepared })),
+        Culling::Bounded => run(job, film, isa, Culled(Bounded::new(&prepared, job.settings))),
     }
 }
 
 /// Runs the integrator with the scene distance `distance` on every band.
-fn run<'j, C>(job: &Job<'j>, isa: Isa, distance: C) -> (Image, Counters)
+fn run<'j, C>(job: &Job<'j>, film: &mut Film, isa: Isa, distance: C) -> Result<Counters>
 where
     Integrator<'j, C>: isa::KernelsF32 + isa::KernelsF64,
 {
@@ -115,7 +116,7 @@ where
     let lanes = if job.precision == Precision::F32 { f32s } else { f64s };
     let (_, band) = isa::tile_shape(lanes);
     let width = job.settings.width as usize;
-    render_by_bands(job, band as u32, |y0, out| match job.precision {
+    render_by_bands(job, film, band as u32, |y0, out| match job.precision {
         Precision::F32 => isa::band_f32(isa, &integrator, y0, width, out),
         Precision::F64 => isa::band_f64(isa, &integrator, y0, width, out),
     })
@@ -387,7 +388,15 @@ fn cull_margin(scene: &Scene, settings: &Settings, camera: DVec3) -> f64 {
 mod tests {
     use super::*;
     use crate::engine::{Baseline, Engine};
-    use crate::film::Pixel;
+    use crate::film::{Image, Pixel};
+
+    /// A render into a whole film.
+    fn whole(render: impl FnOnce(&mut Film) -> Result<Counters>) -> (Image, Counters) {
+        let mut film = Film::Whole(Image::new(0, 0));
+        let counters = render(&mut film).unwrap();
+        let Film::Whole(image) = film else { unreachable!() };
+        (image, counters)
+    }
 
     /// The number of pixels of `a` and `b` that differ in any bit of any
     /// layer, printing the first.
@@ -426,10 +435,11 @@ mod tests {
             specialize: true,
             progress: &|_| {},
             cancel: &never,
+            bands_started: std::sync::OnceLock::new(),
         };
         let mut skipped = Vec::new();
         for precision in [Precision::F64, Precision::F32] {
-            let (base, base_counts) = Baseline.render(&job(precision, Culling::Off));
+            let (base, base_counts) = whole(|film| Baseline.render(&job(precision, Culling::Off), film));
             for name in ["portable", "avx2", "avx512"] {
                 let Some(isa) = Isa::by_name(name) else {
                     skipped.push(name);
@@ -437,7 +447,7 @@ mod tests {
                 };
                 for culling in [Culling::Off, Culling::Exact] {
                     let what = format!("{name} {} culling {}", precision.name(), culling.name());
-                    let (img, counts) = render_with(&job(precision, culling), isa);
+                    let (img, counts) = whole(|film| render_with(&job(precision, culling), film, isa));
                     assert_eq!(differing(&img, &base, &what), 0, "{what}: pixels differ from the baseline's");
                     assert_eq!(counts.steps, base_counts.steps, "{what}: march steps differ");
                     assert_eq!(counts.rays(), base_counts.rays(), "{what}: ray counts differ");
