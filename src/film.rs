@@ -90,6 +90,22 @@ pub struct RowSink<'a> {
     /// Called on one thread, never concurrently; an error stops the render
     /// and is its result.
     pub write: &'a mut (dyn FnMut(&[u8]) -> crate::Result<()> + Send),
+    /// How many bytes of finished rows may wait for `write` (threads stop
+    /// taking bands beyond it, but always run a few bands ahead each).
+    pub window_bytes: usize,
+}
+
+impl<'a> RowSink<'a> {
+    /// The bytes of rows a render holds for its writer unless told
+    /// otherwise: 8 MiB, under 0.3 bytes a pixel of a 7680x4320 image,
+    /// and enough that threads rarely wait behind one slow band (bands
+    /// differ in cost by far more than their count: a mirror or a
+    /// Mandelbulb in a few rows).
+    pub const WINDOW_BYTES: usize = 8 << 20;
+
+    pub fn new(exposure: f64, write: &'a mut (dyn FnMut(&[u8]) -> crate::Result<()> + Send)) -> Self {
+        RowSink { exposure, write, window_bytes: Self::WINDOW_BYTES }
+    }
 }
 
 #[cfg(test)]

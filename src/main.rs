@@ -255,8 +255,14 @@ fn render(args: RenderArgs) -> Result<(), Error> {
     // PNG and PPM are written as the render goes; the file appears when done.
     let rendering = Instant::now();
     let stats = std::thread::scope(|s| {
-        let worker = s.spawn(|| output::render_to_file(&out, &scene, &settings, &options, &record));
-        show_progress(&worker, &rows, settings.height);
+        let (finished, done) = std::sync::mpsc::channel::<()>();
+        let worker = s.spawn(|| {
+            // Dropped when the render returns (or panics): that wakes the
+            // progress loop at once instead of at its next tick.
+            let _finished = finished;
+            output::render_to_file(&out, &scene, &settings, &options, &record)
+        });
+        show_progress(&done, &rows, settings.height);
         worker.join().expect("the render thread panicked")
     })?;
     // What the output took besides the render: an EXR's whole write, the
@@ -321,12 +327,14 @@ fn sdf(args: SdfArgs) -> Result<(), Error> {
 }
 
 /// A progress bar on stderr once a render has taken more than a moment, and
-/// only when stderr is a terminal.
-fn show_progress<T>(worker: &std::thread::ScopedJoinHandle<T>, rows: &AtomicU32, total: u32) {
+/// only when stderr is a terminal; returns as soon as `done` disconnects
+/// (the render thread dropped its sender). A sleeping poll here cost the
+/// user up to 50 ms after every render (10% of a 0.26 s scene0 render).
+fn show_progress(done: &std::sync::mpsc::Receiver<()>, rows: &AtomicU32, total: u32) {
+    use std::sync::mpsc::RecvTimeoutError;
     let start = Instant::now();
     let mut bar: Option<ProgressBar> = None;
-    while !worker.is_finished() {
-        std::thread::sleep(Duration::from_millis(50));
+    while let Err(RecvTimeoutError::Timeout) = done.recv_timeout(Duration::from_millis(50)) {
         if bar.is_none() && start.elapsed() > Duration::from_millis(500) && std::io::stderr().is_terminal() {
             let b = ProgressBar::new(total as u64);
             b.set_style(

@@ -6,7 +6,7 @@
 
 use crate::engine::{self, RenderOptions};
 use crate::error::{Error, Result};
-use crate::film::{Film, Image, RowSink};
+use crate::film::{Film, Image, Pixel, RowSink};
 use crate::scene::Scene;
 use crate::settings::Settings;
 use crate::stats::Stats;
@@ -55,9 +55,19 @@ pub fn tone_map(linear: f32, exposure: f64) -> u8 {
 /// `pow` and gets the same level (the map only rises with the radiance).
 /// The formula's `pow` was 4.6% of the samples of a 2000x1000 scene0 render
 /// with its PNG (`perf record`, 1 thread), about 7% of the render's time.
+///
+/// The search itself was then 11% of a 2000x1000 scene0 render's samples
+/// (a binary search of 8 unpredictable branches per channel), so a second
+/// table indexed by a float's top 16 bits (sign, exponent and 7 bits of
+/// mantissa: buckets under 1% wide) gives the level of each bucket's least
+/// float, and a pixel then steps past the one or two thresholds inside its
+/// bucket.
 pub struct ToneMap {
     /// `least[k - 1]`: the least radiance that maps to level k or above.
     least: [f32; 255],
+    /// `bucket[b]`: the level of the float with bits `b << 16`, for the
+    /// non-negative finite floats (`b < 0x7f80`).
+    bucket: Vec<u8>,
     exposure: f64,
 }
 
@@ -79,23 +89,45 @@ impl ToneMap {
             }
             f32::from_bits(hi)
         });
-        ToneMap { least, exposure }
+        let search = |x: f32| least.partition_point(|&t| t <= x) as u8;
+        let bucket = (0..0x7f80_u32).map(|b| search(f32::from_bits(b << 16))).collect();
+        ToneMap { least, bucket, exposure }
     }
 
     /// The 8-bit level of a pixel's mean radiance, as [`tone_map`] gives it.
     #[inline]
     pub fn level(&self, linear: f32) -> u8 {
-        if !linear.is_finite() {
+        let bits = linear.to_bits();
+        let Some(&start) = self.bucket.get((bits >> 16) as usize) else {
+            // Negative (the sign bit makes the index too large), infinite
+            // or NaN: the formula says.
             return tone_map(linear, self.exposure);
+        };
+        let mut k = start as usize;
+        while k < 255 && self.least[k] <= linear {
+            k += 1;
         }
-        self.least.partition_point(|&t| t <= linear) as u8
+        k as u8
+    }
+
+    /// `pixels` as 8-bit RGB, replacing what `out` held.
+    pub fn srgb8_into(&self, pixels: &[Pixel], out: &mut Vec<u8>) {
+        out.clear();
+        out.resize(pixels.len() * 3, 0);
+        for (rgb, p) in out.chunks_exact_mut(3).zip(pixels) {
+            rgb[0] = self.level(p.rgb[0]);
+            rgb[1] = self.level(p.rgb[1]);
+            rgb[2] = self.level(p.rgb[2]);
+        }
     }
 }
 
 /// `image` after the tone map, as 8-bit sRGB, row-major RGB.
 pub fn srgb8(image: &Image, exposure: f64) -> Vec<u8> {
     let map = ToneMap::new(exposure);
-    image.pixels.iter().flat_map(|p| p.rgb.map(|c| map.level(c))).collect()
+    let mut out = Vec::new();
+    map.srgb8_into(&image.pixels, &mut out);
+    out
 }
 
 /// Refuses an output path that cannot be written, before any work is spent
@@ -131,8 +163,7 @@ pub fn write_image(path: &Path, image: &Image, exposure: f64) -> Result<()> {
             write_8bit(path, format, image.width, image.height, |write| {
                 let mut bytes = Vec::with_capacity(row * 3);
                 for pixels in image.pixels.chunks(row.max(1)) {
-                    bytes.clear();
-                    bytes.extend(pixels.iter().flat_map(|p| p.rgb.map(|c| map.level(c))));
+                    map.srgb8_into(pixels, &mut bytes);
                     write(&bytes)?;
                 }
                 Ok(())
@@ -160,7 +191,7 @@ pub fn render_to_file(
             Ok(render.stats)
         }
         format => write_8bit(path, format, settings.width, settings.height, |write| {
-            let mut film = Film::Rows(RowSink { exposure: settings.exposure, write });
+            let mut film = Film::Rows(RowSink::new(settings.exposure, write));
             engine::render_into(scene, settings, options, progress, &AtomicBool::new(false), &mut film)
         }),
     }
@@ -272,7 +303,11 @@ mod tests {
             for &t in table.least.iter().filter(|t| t.is_finite()) {
                 probes.extend([f32::from_bits(t.to_bits() - 1), t, f32::from_bits(t.to_bits() + 1)]);
             }
-            probes.extend([-1.0, -0.0, f32::NAN, f32::INFINITY, f32::MAX, 1e-30]);
+            // The edges of the buckets of the first lookup (every 7th).
+            for b in (1..0x7f80_u32).step_by(7) {
+                probes.extend([f32::from_bits(b << 16), f32::from_bits((b << 16) - 1)]);
+            }
+            probes.extend([-1.0, -0.0, f32::NAN, f32::INFINITY, f32::MAX, 1e-30, f32::MIN_POSITIVE, 1e-45]);
             for x in probes {
                 assert_eq!(table.level(x), tone_map(x, exposure), "radiance {x:e} at exposure {exposure}");
             }

@@ -69,9 +69,9 @@ fn exr_png_and_ppm_hold_the_render() {
 }
 
 /// The rows a PNG or PPM render streams to its file are the tone map of
-/// the whole film, in order, whatever the engine and the threads: a tall
-/// image has many more bands than the threads may run ahead of the writer
-/// (`bands::window`), so bands finish out of order and wait.
+/// the whole film, in order, whatever the engine and the threads; also
+/// with a window of no bytes, where threads may run only a few bands ahead
+/// of the writer (`bands::window`) and bands finish out of order and wait.
 #[test]
 fn streamed_outputs_are_the_tone_map_of_the_whole_film() {
     let mut scene = Scene::from_json(SCENE, "t.json").unwrap();
@@ -96,6 +96,20 @@ fn streamed_outputs_are_the_tone_map_of_the_whole_film() {
             let header = b"P6\n37 150\n255\n";
             assert_eq!(&ppm[..header.len()], header);
             assert!(ppm[header.len()..] == expected, "{engine}, {threads} threads: the PPM is not the film's tone map");
+
+            let mut rows = Vec::new();
+            let mut collect = |b: &[u8]| -> sphere::Result<()> {
+                rows.extend_from_slice(b);
+                Ok(())
+            };
+            let mut film = sphere::film::Film::Rows(sphere::film::RowSink {
+                window_bytes: 0,
+                ..sphere::film::RowSink::new(1.5, &mut collect)
+            });
+            let never = std::sync::atomic::AtomicBool::new(false);
+            sphere::engine::render_into(&scene, &scene.settings, &options, &|_| {}, &never, &mut film).unwrap();
+            drop(film);
+            assert!(rows == expected, "{engine}, {threads} threads, no window: the rows are not the film's tone map");
         }
     }
 }
@@ -125,7 +139,7 @@ fn a_failing_row_sink_or_a_cancel_stops_a_streamed_render() {
         let progress = |r: u32| {
             rows.fetch_max(r, Ordering::Relaxed);
         };
-        let mut film = Film::Rows(RowSink { exposure: 1.0, write: &mut write });
+        let mut film = Film::Rows(RowSink::new(1.0, &mut write));
         let never = AtomicBool::new(false);
         let result = sphere::engine::render_into(&scene, &scene.settings, &options, &progress, &never, &mut film);
         match result {
@@ -148,7 +162,7 @@ fn a_failing_row_sink_or_a_cancel_stops_a_streamed_render() {
             written += b.len();
             Ok(())
         };
-        let mut film = Film::Rows(RowSink { exposure: 1.0, write: &mut count });
+        let mut film = Film::Rows(RowSink::new(1.0, &mut count));
         let result = sphere::engine::render_into(&scene, &scene.settings, &options, &progress, &cancel, &mut film);
         assert!(matches!(result, Err(sphere::Error::Cancelled)), "{threads} threads: not cancelled");
         drop(film);

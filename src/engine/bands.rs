@@ -13,7 +13,7 @@
 //!   each into a buffer of their own, tone-map it to 8-bit and pass it to a
 //!   writer thread, which hands the rows to the sink in order. A thread
 //!   waits before a band more than [`window`] bands ahead of the last one
-//!   written, so memory stays a few bands deep whatever the image's size.
+//!   written, so memory stays bounded whatever the image's size.
 
 use super::Job;
 use crate::error::{Error, Result};
@@ -85,11 +85,12 @@ where
         })
 }
 
-/// How many bands past the last one written a thread may start: enough
-/// that no thread waits while the others finish their bands, few enough
-/// that the rows in flight are a small part of any image.
-pub(crate) fn window(threads: usize) -> u32 {
-    4 * threads as u32 + 4
+/// How many bands past the last one written a thread may start: at least
+/// a few per thread, and as many as `window_bytes` of 8-bit rows hold
+/// ([`RowSink::window_bytes`]).
+pub(crate) fn window(threads: usize, band_bytes: usize, window_bytes: usize) -> u32 {
+    let few = 4 * threads as u32 + 4;
+    few.max((window_bytes / band_bytes.max(1)).min(u32::MAX as usize) as u32)
 }
 
 /// What the threads of a [`Film::Rows`] render share.
@@ -109,7 +110,7 @@ where
 {
     let (w, h) = (job.settings.width as usize, job.settings.height);
     let bands = h.div_ceil(band);
-    let window = window(rayon::current_num_threads());
+    let window = window(rayon::current_num_threads(), w * band as usize * 3, sink.window_bytes);
     let map = ToneMap::new(sink.exposure);
     let next = AtomicU32::new(0);
     let order = Order {
@@ -166,8 +167,7 @@ where
                 let pixels = &mut pixels[..w * rows as usize];
                 counters += fill(y0, pixels);
                 let mut bytes = order.free.lock().expect("not poisoned").pop().unwrap_or_default();
-                bytes.clear();
-                bytes.extend(pixels.iter().flat_map(|p| p.rgb.map(|c| map.level(c))));
+                map.srgb8_into(pixels, &mut bytes);
                 if sent.send((i, bytes)).is_err() {
                     break; // the writer failed; its error is the result
                 }
