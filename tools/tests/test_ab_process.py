@@ -1,0 +1,37 @@
+"""tools/ab_process.py: whole processes timed side by side, with their phases and peak memory."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+from sphere_tools.ours import REPO
+
+SCRIPT = REPO / "tools" / "ab_process.py"
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, str(SCRIPT), *args], check=False, capture_output=True, text=True, timeout=300
+    )
+
+
+def test_two_binaries_side_by_side(sphere_bin, tmp_path: Path):
+    out = tmp_path / "o.ppm"
+    scene = REPO / "scenes" / "sphere.json"
+    r = run("--rounds", "3", str(sphere_bin), str(sphere_bin), "--", str(scene), "--size", "64x32", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("A ") and lines[1].startswith("B "), r.stdout
+    for line in lines[:2]:
+        # The phases come from the binary's --stats-json; the memory from the kernel.
+        assert "peak " in line and "load " in line and "prepare " in line and "outside the bands " in line, line
+    assert "A/B process time: median " in lines[2] and "3 rounds" in lines[2], r.stdout
+    assert out.exists() and out.read_bytes().startswith(b"P6\n64 32\n255\n")
+
+
+def test_a_failing_render_is_reported(sphere_bin, tmp_path: Path):
+    r = run(str(sphere_bin), "--", str(tmp_path / "missing.json"), "-o", str(tmp_path / "o.ppm"))
+    assert r.returncode != 0
+    assert "missing.json" in r.stderr, r.stderr
+    r = run(str(sphere_bin), "--", str(REPO / "scenes" / "sphere.json"))
+    assert r.returncode == 2 and "-o" in r.stderr, r.stderr
