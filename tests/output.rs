@@ -116,7 +116,9 @@ fn streamed_outputs_are_the_tone_map_of_the_whole_film() {
 
 /// A row sink that fails stops the render with its error (the threads
 /// neither hang waiting for the writer nor go on rendering), and a
-/// cancelled streamed render ends as cancelled.
+/// cancelled streamed render ends as cancelled. With no window, threads
+/// run at most a few bands ahead of the writer, so "went on to the end"
+/// does not depend on how fast the threads are.
 #[test]
 fn a_failing_row_sink_or_a_cancel_stops_a_streamed_render() {
     use sphere::film::{Film, RowSink};
@@ -139,7 +141,7 @@ fn a_failing_row_sink_or_a_cancel_stops_a_streamed_render() {
         let progress = |r: u32| {
             rows.fetch_max(r, Ordering::Relaxed);
         };
-        let mut film = Film::Rows(RowSink::new(1.0, &mut write));
+        let mut film = Film::Rows(RowSink { window_bytes: 0, ..RowSink::new(1.0, &mut write) });
         let never = AtomicBool::new(false);
         let result = sphere::engine::render_into(&scene, &scene.settings, &options, &progress, &never, &mut film);
         match result {
@@ -162,7 +164,7 @@ fn a_failing_row_sink_or_a_cancel_stops_a_streamed_render() {
             written += b.len();
             Ok(())
         };
-        let mut film = Film::Rows(RowSink::new(1.0, &mut count));
+        let mut film = Film::Rows(RowSink { window_bytes: 0, ..RowSink::new(1.0, &mut count) });
         let result = sphere::engine::render_into(&scene, &scene.settings, &options, &progress, &cancel, &mut film);
         assert!(matches!(result, Err(sphere::Error::Cancelled)), "{threads} threads: not cancelled");
         drop(film);

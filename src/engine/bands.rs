@@ -104,6 +104,18 @@ struct Order {
     free: Mutex<Vec<Vec<u8>>>,
 }
 
+impl Order {
+    /// Stops the render and wakes every waiting thread. `stop` is set under
+    /// the lock the waiters check it under: set outside it, a thread that
+    /// had just found it false could miss the wake-up and wait forever.
+    fn halt(&self) {
+        let written = self.written.lock().expect("not poisoned");
+        self.stop.store(true, Ordering::Relaxed);
+        drop(written);
+        self.progressed.notify_all();
+    }
+}
+
 fn rows<F>(job: &Job, sink: &mut RowSink, band: u32, fill: F) -> Result<Counters>
 where
     F: Fn(u32, &mut [Pixel]) -> Counters + Sync,
@@ -131,8 +143,7 @@ where
                 pending.insert(i, bytes);
                 while let Some(bytes) = pending.remove(&at) {
                     if let Err(e) = write(&bytes) {
-                        order.stop.store(true, Ordering::Relaxed);
-                        order.progressed.notify_all();
+                        order.halt();
                         return Err(e);
                     }
                     order.free.lock().expect("not poisoned").push(bytes);
@@ -158,8 +169,7 @@ where
                 }
                 drop(written);
                 if order.stop.load(Ordering::Relaxed) || job.cancel.load(Ordering::Relaxed) {
-                    order.stop.store(true, Ordering::Relaxed);
-                    order.progressed.notify_all();
+                    order.halt();
                     break;
                 }
                 let y0 = i * band;
