@@ -160,6 +160,13 @@ def build(commit: str, log=print, work: Path | None = None) -> tuple[Path, dict]
     cmd = ["cargo", "build", "--release", "--quiet", "--bin", "sphere"]
     proc = subprocess.run(cmd, cwd=src, env=env, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
+        # Incremental state can break a sound build: c90df0f failed to link here with "undefined hidden
+        # symbol" errors left by the incremental cache of the commit before. Once more without it before the
+        # commit is recorded as one that does not build (which a rerun would never retry).
+        log(f"{commit[:10]}: the incremental build failed; building again without incremental compilation")
+        env["CARGO_INCREMENTAL"] = "0"
+        proc = subprocess.run(cmd, cwd=src, env=env, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
         raise BuildFailed(f"{commit[:10]} does not build: {proc.stderr.strip()[-2000:]}")
     seconds = time.perf_counter() - t0
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -65,3 +65,47 @@ def test_backfill_records_each_commit_once_here_and_on_workers(sphere_bin, tmp_p
         assert again["recorded"] == 0 and len(track.read_rows(metrics_file)) == 2
     assert runs["serial"] == runs["workers"]
     assert os.listdir(work / "bin") == [head]  # nothing was built
+
+
+def test_a_failed_incremental_build_is_tried_again_without_it(tmp_path, monkeypatch):
+    """A commit is recorded as one that does not build only when a build without incremental compilation fails
+    too: the incremental cache once left a sound commit (c90df0f) failing to link. Cargo is stubbed (no git,
+    no build): the first call fails as that link did."""
+    import subprocess
+
+    work = tmp_path / "work"
+    monkeypatch.setattr(backfill, "WORK", work)
+    monkeypatch.setattr(backfill, "git", lambda *args, **kw: "")  # no worktree, no checkout
+    monkeypatch.setattr(backfill, "source_key", lambda commit: f"key of {commit}")
+    calls = []
+
+    def cargo(fails_without_incremental):
+        def run(cmd, cwd, env, **kw):
+            calls.append(env["CARGO_INCREMENTAL"])
+            if env["CARGO_INCREMENTAL"] == "1":
+                return subprocess.CompletedProcess(cmd, 101, "", "rust-lld: error: undefined hidden symbol")
+            if fails_without_incremental:
+                return subprocess.CompletedProcess(cmd, 101, "", "error[E0425]: cannot find value `x`")
+            binary = work / "target" / "release" / "sphere"
+            binary.parent.mkdir(parents=True, exist_ok=True)
+            binary.write_text("#!/bin/sh\n")
+            return subprocess.CompletedProcess(cmd, 0, "", "")
+
+        return run
+
+    monkeypatch.setattr(backfill.subprocess, "run", cargo(False))
+    messages = []
+    sound = "a" * 40
+    out, how = backfill.build(sound, log=messages.append, work=work)
+    assert calls == ["1", "0"] and out == work / "bin" / sound and out.exists(), (calls, how)
+    assert any("without incremental" in m for m in messages), messages
+
+    calls.clear()
+    monkeypatch.setattr(backfill.subprocess, "run", cargo(True))
+    try:
+        backfill.build("b" * 40, log=messages.append, work=work)
+    except backfill.BuildFailed as e:
+        assert "does not build" in str(e) and "E0425" in str(e), e
+    else:
+        raise AssertionError("a commit that fails without incremental compilation too was taken as built")
+    assert calls == ["1", "0"]
