@@ -247,6 +247,7 @@ fn render(args: RenderArgs) -> Result<(), Error> {
         },
         specialize: !args.no_specialization,
     };
+    engine::check_magnitudes(&scene, &settings, options.precision, &args.scene.display().to_string())?;
 
     let rows = AtomicU32::new(0);
     let record = |r: u32| {

@@ -244,6 +244,42 @@ fn zero_normal() {
     );
 }
 
+/// Finite numbers whose squares the chosen precision cannot hold (a
+/// distance, a falloff) are refused with the JSON path and the limit, not
+/// rendered as a silently empty or unlit image; f64 takes what f32 refuses.
+#[test]
+fn magnitudes_the_precision_cannot_square_are_refused() {
+    let f32 = ["--precision", "f32"];
+    let cases = [
+        (("[0, 0, 0]}", "[0, 0, 2e19]}"), "bad.json: camera.position: a magnitude of 2e19 is beyond ±1e18"),
+        (("[0, 10, 0]", "[0, -3e18, 0]"), "bad.json: pointlight.position: a magnitude of 3e18 is beyond ±1e18"),
+        (("[50, 50, 50]", "[5e18, 0, 0]"), "bad.json: pointlight.emission: a magnitude of 5e18"),
+        (("[0, 0, 6]", "[0, 0, 6e18]"), "bad.json: objects[0].position: a magnitude of 6e18"),
+        (("\"radius\": 1", "\"radius\": 2e18"), "bad.json: objects[0].params: a magnitude of 2e18"),
+        (("\"displacement\": -1", "\"displacement\": -4e18"), "bad.json: objects[1].params: a magnitude of 4e18"),
+        (("\"height\": 16", "\"height\": 16, \"max_distance\": 1e19"), "bad.json: render.max_distance: a magnitude"),
+    ];
+    for ((from, to), expected) in cases {
+        assert!(SCENE.contains(from), "{from}");
+        let text = SCENE.replacen(from, to, 1);
+        assert_refused(&text, &f32, expected);
+        assert_refused(&text, &f32, "render with --precision f64 (which takes up to ±1e150)");
+        // The same scene in f64 renders.
+        let dir = tempfile::tempdir().unwrap();
+        write(dir.path(), "ok.json", &text);
+        let out = sphere(&["render", "ok.json", "-o", "ok.png"], dir.path());
+        assert!(out.status.success(), "{expected}: {}", String::from_utf8_lossy(&out.stderr));
+    }
+    assert_refused(
+        &SCENE.replace("\"radius\": 1", "\"radius\": 1e200"),
+        &[],
+        "bad.json: objects[0].params: a magnitude of 1e200 is beyond ±1e150, the largest whose squares f64 \
+         arithmetic holds (distances and falloffs would overflow to infinity); scale the scene down",
+    );
+    let listed = SCENE.replace("\"pointlight\": {", "\"pointlights\": [{").replace("50]},", "50]}],");
+    assert_refused(&listed.replace("[0, 10, 0]", "[0, 1e151, 0]"), &[], "pointlights[0].position: a magnitude");
+}
+
 #[test]
 fn zero_and_absurd_resolutions() {
     assert_refused(&SCENE.replace("\"width\": 32", "\"width\": 0"), &[], "render.width: must be in 1..=32768, got 0");

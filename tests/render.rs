@@ -213,3 +213,34 @@ fn rotation_conventions_differ_on_rotated_objects() {
     let differ = course.pixels.iter().zip(&sphere.pixels).filter(|(a, b)| a.object_id != b.object_id).count();
     assert!(differ > 20, "conventions gave nearly the same silhouette ({differ} pixels differ)");
 }
+
+/// A light as far away as the precision allows, and as bright, lights the
+/// scene as a near one in the same direction does (linear falloff:
+/// emission / distance is 1 in both); one a little beyond is refused with
+/// the JSON path, not rendered dark (its squared distance would be
+/// infinite: the image was silently unlit before the check).
+#[test]
+fn lights_at_the_magnitude_limit_light_the_scene_and_beyond_it_are_refused() {
+    let scene_with = |far: f64| {
+        let light = format!(r#"{{"position": [0, {far:e}, 0], "emission": [{far:e}, {far:e}, {far:e}]}}"#);
+        load(&single_sphere("", &light, r#"{"width": 24, "height": 24, "falloff": "linear"}"#))
+    };
+    let near = scene_with(1e4);
+    for precision in [Precision::F64, Precision::F32] {
+        let limit = precision.magnitude_limit();
+        let options = RenderOptions { precision, ..RenderOptions::default() };
+        let image = |scene: &Scene| render(scene, &scene.settings, &options, &|_| {}).unwrap().image;
+        let (reference, far) = (image(&near), image(&scene_with(0.9 * limit)));
+        let lit = reference.pixels.iter().filter(|p| p.rgb[0] > 0.2).count();
+        assert!(lit > 50, "{}: the near light lights only {lit} pixels", precision.name());
+        let (a, b) = (sphere::output::srgb8(&reference, 1.0), sphere::output::srgb8(&far, 1.0));
+        let worst = a.iter().zip(&b).map(|(x, y)| (*x as i32 - *y as i32).abs()).max();
+        assert!(worst <= Some(2), "{}: 8-bit values up to {worst:?}/255 apart", precision.name());
+
+        let beyond = scene_with(1.1 * limit);
+        match render(&beyond, &beyond.settings, &options, &|_| {}) {
+            Err(e) => assert!(e.to_string().contains("pointlights[0].position: a magnitude of"), "{e}"),
+            Ok(_) => panic!("{}: a light at 1.1 x {limit:e} rendered", precision.name()),
+        }
+    }
+}

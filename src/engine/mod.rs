@@ -52,6 +52,21 @@ impl Precision {
         }
     }
 
+    /// The largest magnitude of a length (a position, a size, the ray's
+    /// range) or an emission the renderer takes in this precision: the
+    /// squares it forms of such values (|p|² in every distance, the sum of
+    /// three squares of differences, up to 27 times the square of the
+    /// largest) stay below the largest finite number, 1.8e308 or 3.4e38.
+    /// Beyond it a distance or a falloff becomes infinite and the image is
+    /// silently wrong, so a scene with more is refused
+    /// ([`check_magnitudes`]).
+    pub fn magnitude_limit(self) -> f64 {
+        match self {
+            Precision::F64 => 1e150,
+            Precision::F32 => 1e18,
+        }
+    }
+
     pub fn from_name(name: &str) -> Option<Self> {
         match name {
             "f64" => Some(Precision::F64),
@@ -152,6 +167,34 @@ pub fn by_name(name: &str) -> Result<&'static dyn Engine> {
     })
 }
 
+/// Refuses a scene with a length or emission beyond what `precision` can
+/// square ([`Precision::magnitude_limit`]), naming `file` and the JSON path
+/// (the scene loader takes any finite number: the limit depends on the
+/// precision chosen for the render).
+pub fn check_magnitudes(scene: &Scene, settings: &Settings, precision: Precision, file: &str) -> Result<()> {
+    let limit = precision.magnitude_limit();
+    let Some((path, value)) = scene.magnitude_over(settings, limit) else { return Ok(()) };
+    let remedy = match precision {
+        Precision::F32 => {
+            format!(
+                "render with --precision f64 (which takes up to ±{:e}) or scale the scene down",
+                Precision::F64.magnitude_limit()
+            )
+        }
+        Precision::F64 => "scale the scene down".to_string(),
+    };
+    Err(Error::invalid(
+        file,
+        &path,
+        format!(
+            "a magnitude of {:e} is beyond ±{limit:e}, the largest whose squares {} arithmetic holds \
+             (distances and falloffs would overflow to infinity); {remedy}",
+            value.abs(),
+            precision.name()
+        ),
+    ))
+}
+
 /// How to render, besides the scene's own settings.
 #[derive(Clone, Debug)]
 pub struct RenderOptions {
@@ -230,6 +273,7 @@ pub fn render_into(
 ) -> Result<Stats> {
     let start = Instant::now();
     let engine = by_name(&options.engine)?;
+    check_magnitudes(scene, settings, options.precision, "the scene")?;
     if let Film::Whole(_) = film {
         crate::settings::check_film(settings.width as u64, settings.height as u64)
             .map_err(|message| Error::Usage { message })?;

@@ -53,6 +53,9 @@ pub struct Object {
 pub struct Scene {
     pub camera: CameraSpec,
     pub lights: Vec<PointLight>,
+    /// Whether the file gave its lights as a `pointlights` list rather than
+    /// one `pointlight`: how messages name a light (`pointlights[2]`).
+    pub lights_listed: bool,
     pub objects: Vec<Object>,
     /// The `render` block with defaults filled in.
     pub settings: Settings,
@@ -69,6 +72,37 @@ impl Scene {
             _ => Error::io(path, &e),
         })?;
         Scene::from_json(&text, &path.display().to_string())
+    }
+
+    /// The first length or emission in the scene, or distance in
+    /// `settings`, whose magnitude exceeds `limit`, as (JSON path, value):
+    /// what the renderer refuses to take in a precision whose squares of it
+    /// would overflow (`engine::check_magnitudes`). A shape is named by its
+    /// `params` (its [`Shape::extent`]).
+    pub fn magnitude_over(&self, settings: &Settings, limit: f64) -> Option<(String, f64)> {
+        let over = |v: DVec3| v.abs().max_element() > limit;
+        let largest = |v: DVec3| v.to_array().into_iter().max_by(|a, b| a.abs().total_cmp(&b.abs())).unwrap_or(0.0);
+        if over(self.camera.position) {
+            return Some(("camera.position".into(), largest(self.camera.position)));
+        }
+        for (i, light) in self.lights.iter().enumerate() {
+            let at = if self.lights_listed { format!("pointlights[{i}]") } else { "pointlight".to_string() };
+            for (field, v) in [("position", light.position), ("emission", light.emission)] {
+                if over(v) {
+                    return Some((format!("{at}.{field}"), largest(v)));
+                }
+            }
+        }
+        for (i, object) in self.objects.iter().enumerate() {
+            if over(object.position) {
+                return Some((format!("objects[{i}].position"), largest(object.position)));
+            }
+            let extent = object.shape.extent();
+            if extent > limit {
+                return Some((format!("objects[{i}].params"), extent));
+            }
+        }
+        (settings.max_distance > limit).then(|| ("render.max_distance".into(), settings.max_distance))
     }
 
     /// Parses and validates scene JSON; `file` names it in error messages.

@@ -54,7 +54,8 @@ pub(super) fn parse_scene(text: &str, file: &str) -> Result<Scene> {
         Some(node) => render_settings(&node, Settings::default())?,
         None => Settings::default(),
     };
-    Ok(Scene { camera, lights, objects, settings })
+    let lights_listed = root.get("pointlights").is_some();
+    Ok(Scene { camera, lights, lights_listed, objects, settings })
 }
 
 /// The document's top level: every field but `objects` as a tree (in

@@ -133,6 +133,17 @@ impl Shape {
         }
     }
 
+    /// The largest length among the shape's parameters: its bounding
+    /// radius (which no radius, extent or height exceeds), or a plane's
+    /// distance from the origin. What the magnitude check of a scene
+    /// (`Scene::largest_magnitude`) compares with the precision's limit.
+    pub fn extent(&self) -> f64 {
+        match self {
+            Shape::Plane(p) => p.displacement.abs(),
+            _ => self.bounding_radius().expect("every kind but the plane is bounded"),
+        }
+    }
+
     /// Radius of a sphere around the local origin that holds the whole shape,
     /// or `None` for the unbounded plane.
     pub fn bounding_radius(&self) -> Option<f64> {
