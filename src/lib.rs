@@ -1,13 +1,14 @@
 //! sphere: a fast, accurate sphere tracer for signed-distance scenes.
 //!
 //! The library is what the `sphere` command line, the tests and the tools
-//! use. A render in four lines:
+//! use. A render in five lines:
 //!
 //! ```no_run
 //! let scene = sphere::Scene::load("scenes/showcase.json".as_ref()).unwrap();
 //! let options = sphere::RenderOptions::default();
 //! let render = sphere::render(&scene, &scene.settings, &options, &|_| {}).unwrap();
-//! sphere::output::write_image("out.png".as_ref(), &render.image, scene.settings.exposure).unwrap();
+//! let made = sphere::provenance::Provenance::of_render(&scene.settings, &options, "showcase", None);
+//! sphere::output::write_image("out.png".as_ref(), &render.image, scene.settings.exposure, &made).unwrap();
 //! ```
 
 #![deny(unsafe_code)]
@@ -25,6 +26,7 @@ pub mod integrator;
 pub mod output;
 pub mod planes;
 pub mod probe;
+pub mod provenance;
 pub mod real;
 pub mod rng;
 pub mod rotation;

@@ -7,6 +7,7 @@ mod bench_cli;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use sphere::engine::{self, Culling, Precision, RenderOptions};
+use sphere::provenance::Provenance;
 use sphere::rotation::RotationConvention;
 use sphere::settings::{self, Shadows, limits};
 use sphere::stepping::Stepping;
@@ -175,8 +176,12 @@ fn main() -> ExitCode {
     // A panic is a bug, not the user's doing: say so on the first line. The
     // process then exits with Rust's code for a panic, 101 (README, "Exit codes").
     let default_hook = std::panic::take_hook();
+    // Said once: the threads of a render may each panic at the same bug.
+    let said = std::sync::atomic::AtomicBool::new(false);
     std::panic::set_hook(Box::new(move |info| {
-        eprintln!("error: internal error (a bug in sphere; please report it with what follows)");
+        if !said.swap(true, Ordering::Relaxed) {
+            eprintln!("error: internal error (a bug in sphere; please report it with what follows)");
+        }
         default_hook(info);
     }));
     let cli = Cli::parse();
@@ -247,11 +252,23 @@ fn render(args: RenderArgs) -> Result<(), Error> {
         },
         specialize: !args.no_specialization,
     };
-    engine::check_magnitudes(&scene, &settings, options.precision, &args.scene.display().to_string())?;
+    let scene_name = args.scene.display().to_string();
+    engine::check_magnitudes(&scene, &settings, options.precision, &scene_name)?;
+    // Recorded in the image's header (an EXR's attributes, a PNG's text).
+    let scene_bytes =
+        std::fs::read(&args.scene).map_err(|e| Error::Io { file: scene_name.clone(), message: e.to_string() })?;
+    let provenance = Provenance::of_render(&settings, &options, &scene_name, Some(&scene_bytes));
+    drop(scene_bytes);
 
     let rows = AtomicU32::new(0);
+    // A stand-in for a bug, for tests/cli.rs: a panic inside a band once
+    // this many rows are done, to test what a user sees of one.
+    let panic_at: Option<u32> = std::env::var("SPHERE_TEST_PANIC_AT_ROW").ok().and_then(|v| v.parse().ok());
     let record = |r: u32| {
         rows.fetch_max(r, Ordering::Relaxed);
+        if panic_at.is_some_and(|at| r >= at) {
+            panic!("SPHERE_TEST_PANIC_AT_ROW={}: a panic for the tests", panic_at.unwrap_or_default());
+        }
     };
     // PNG and PPM are written as the render goes; the file appears when done.
     let rendering = Instant::now();
@@ -261,10 +278,11 @@ fn render(args: RenderArgs) -> Result<(), Error> {
             // Dropped when the render returns (or panics): that wakes the
             // progress loop at once instead of at its next tick.
             let _finished = finished;
-            output::render_to_file(&out, &scene, &settings, &options, &record)
+            output::render_to_file(&out, &scene, &settings, &options, &provenance, &record)
         });
         show_progress(&done, &rows, settings.height);
-        worker.join().expect("the render thread panicked")
+        // A panic there (a bug) goes on as it is: the hook has said so once.
+        worker.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
     })?;
     // What the output took besides the render: an EXR's whole write, the
     // end of a PNG's stream.

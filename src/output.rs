@@ -7,6 +7,7 @@
 use crate::engine::{self, RenderOptions};
 use crate::error::{Error, Result};
 use crate::film::{Film, Image, Pixel, RowSink};
+use crate::provenance::{PREFIX, Provenance};
 use crate::scene::Scene;
 use crate::settings::Settings;
 use crate::stats::Stats;
@@ -154,13 +155,13 @@ pub fn check_writable(path: &Path) -> Result<()> {
 
 /// Writes `image` to `path` in the format its extension names; `exposure`
 /// applies to the 8-bit formats' tone map (the EXR stores radiance as is).
-pub fn write_image(path: &Path, image: &Image, exposure: f64) -> Result<()> {
+pub fn write_image(path: &Path, image: &Image, exposure: f64, provenance: &Provenance) -> Result<()> {
     match Format::from_path(path)? {
-        Format::Exr => atomically(path, |tmp| write_exr(tmp, image)),
+        Format::Exr => atomically(path, |tmp| write_exr(tmp, image, provenance)),
         format => {
             let map = ToneMap::new(exposure);
             let row = image.width as usize;
-            write_8bit(path, format, image.width, image.height, |write| {
+            write_8bit(path, format, image.width, image.height, provenance, |write| {
                 let mut bytes = Vec::with_capacity(row * 3);
                 for pixels in image.pixels.chunks(row.max(1)) {
                     map.srgb8_into(pixels, &mut bytes);
@@ -182,15 +183,16 @@ pub fn render_to_file(
     scene: &Scene,
     settings: &Settings,
     options: &RenderOptions,
+    provenance: &Provenance,
     progress: &(dyn Fn(u32) + Sync),
 ) -> Result<Stats> {
     match Format::from_path(path)? {
         Format::Exr => {
             let render = engine::render(scene, settings, options, progress)?;
-            write_image(path, &render.image, settings.exposure)?;
+            write_image(path, &render.image, settings.exposure, provenance)?;
             Ok(render.stats)
         }
-        format => write_8bit(path, format, settings.width, settings.height, |write| {
+        format => write_8bit(path, format, settings.width, settings.height, provenance, |write| {
             let mut film = Film::Rows(RowSink::new(settings.exposure, write));
             engine::render_into(scene, settings, options, progress, &AtomicBool::new(false), &mut film)
         }),
@@ -198,14 +200,17 @@ pub fn render_to_file(
 }
 
 /// Writes `path` through a temporary file beside it, renamed into place
-/// once `write` has succeeded and removed otherwise.
+/// once `write` has succeeded and removed otherwise (after an error or a
+/// panic: the guard's drop runs as the panic unwinds).
 fn atomically<T>(path: &Path, write: impl FnOnce(&Path) -> Result<T>) -> Result<T> {
-    let tmp = temporary_path(path);
-    let result = write(&tmp).and_then(|v| std::fs::rename(&tmp, path).map(|()| v).map_err(|e| Error::io(path, &e)));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+    struct RemoveUnlessKept(PathBuf);
+    impl Drop for RemoveUnlessKept {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_file(&self.0);
+        }
     }
-    result
+    let tmp = RemoveUnlessKept(temporary_path(path));
+    write(&tmp.0).and_then(|v| std::fs::rename(&tmp.0, path).map(|()| v).map_err(|e| Error::io(path, &e)))
 }
 
 fn temporary_path(path: &Path) -> PathBuf {
@@ -224,6 +229,7 @@ fn write_8bit<T>(
     format: Format,
     width: u32,
     height: u32,
+    provenance: &Provenance,
     produce: impl FnOnce(&mut WriteRows) -> Result<T>,
 ) -> Result<T> {
     atomically(path, |tmp| {
@@ -247,6 +253,11 @@ fn write_8bit<T>(
                 encoder.set_depth(png::BitDepth::Eight);
                 encoder.set_compression(png::Compression::Balanced);
                 encoder.set_filter(png::Filter::Adaptive);
+                for (key, value) in &provenance.attributes {
+                    encoder
+                        .add_text_chunk(format!("{PREFIX}{key}"), crate::provenance::ascii(value))
+                        .map_err(encoding)?;
+                }
                 let mut stream = encoder.write_header().map_err(encoding)?.into_stream_writer().map_err(encoding)?;
                 let value = produce(&mut |rows: &[u8]| stream.write_all(rows).map_err(io))?;
                 stream.finish().map_err(encoding)?;
@@ -261,8 +272,8 @@ fn write_8bit<T>(
 /// it fills a block, so nothing but the blocks in flight is held besides the
 /// film. (Per-channel copies of the whole image, the first version, doubled
 /// the peak memory at 7680x4320: 71 bytes per pixel against 39 for PNG.)
-fn write_exr(path: &Path, image: &Image) -> Result<()> {
-    use exr::prelude::{Encoding, Layer, LayerAttributes, SpecificChannels, Vec2, WritableImage};
+fn write_exr(path: &Path, image: &Image, provenance: &Provenance) -> Result<()> {
+    use exr::prelude::{AttributeValue, Encoding, Layer, LayerAttributes, SpecificChannels, Text, Vec2, WritableImage};
     let width = image.width as usize;
     let [depth, nx, ny, nz, id, steps, stalls] = EXR_AOV_CHANNELS;
     let channels = SpecificChannels::build()
@@ -283,7 +294,12 @@ fn write_exr(path: &Path, image: &Image) -> Result<()> {
             (r, g, b, p.depth, x, y, z, p.object_id, p.steps, p.stalls)
         });
     let size = (width, image.height as usize);
-    let layer = Layer::new(size, LayerAttributes::named("sphere"), Encoding::SMALL_LOSSLESS, channels);
+    let mut attributes = LayerAttributes::named("sphere");
+    for (key, value) in &provenance.attributes {
+        let text = |s: &str| Text::new_or_panic(crate::provenance::ascii(s));
+        attributes.other.insert(text(&format!("{PREFIX}{key}")), AttributeValue::Text(text(value)));
+    }
+    let layer = Layer::new(size, attributes, Encoding::SMALL_LOSSLESS, channels);
     exr::prelude::Image::from_layer(layer)
         .write()
         .to_file(path)

@@ -402,3 +402,53 @@ fn png_and_ppm_of_any_size_fit_in_four_bytes_a_pixel() {
     assert!(stderr.contains("cannot allocate the whole film"), "{stderr}");
     assert_eq!(outputs(dir.path()), ["big.png", "big.ppm"]);
 }
+
+/// A bug (here a panic inside a band, which `SPHERE_TEST_PANIC_AT_ROW`
+/// stands in for) is said to be one on the first line, exits 101, ends
+/// (the other bands and the writer of a streamed PNG/PPM do not wait for
+/// the lost rows) and leaves no file, not even the temporary one.
+#[test]
+fn a_panic_is_an_internal_error_that_ends_the_process_and_leaves_no_file() {
+    let tall = SCENE.replace("\"width\": 32, \"height\": 16", "\"width\": 32, \"height\": 512");
+    for (output, threads) in [("out.png", "2"), ("out.ppm", "1"), ("out.png", "3"), ("out.exr", "2")] {
+        let dir = tempfile::tempdir().unwrap();
+        write(dir.path(), "s.json", &tall);
+        let mut child = Command::new(env!("CARGO_BIN_EXE_sphere"))
+            .args(["render", "s.json", "-o", output, "--threads", threads])
+            .env("SPHERE_TEST_PANIC_AT_ROW", "1")
+            .current_dir(dir.path())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Read as it comes: a backtrace can be more than a pipe holds.
+        let mut pipe = child.stderr.take().unwrap();
+        let reader = std::thread::spawn(move || {
+            let mut text = String::new();
+            std::io::Read::read_to_string(&mut pipe, &mut text).unwrap();
+            text
+        });
+        let start = std::time::Instant::now();
+        let status = loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                break status;
+            }
+            if start.elapsed() > std::time::Duration::from_secs(60) {
+                let _ = child.kill();
+                panic!("{output}, {threads} threads: still running 60 s after a panic in a band");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        let stderr = reader.join().unwrap();
+        assert_eq!(status.code(), Some(101), "{output}: {stderr}");
+        assert!(
+            stderr.starts_with("error: internal error (a bug in sphere; please report it with what follows)\n"),
+            "{output}: {stderr}"
+        );
+        assert_eq!(stderr.matches("internal error").count(), 1, "said once: {stderr}");
+        // The bands in flight meet the bug; the others are not started.
+        let panics = stderr.matches("a panic for the tests").count();
+        assert!((1..=threads.parse().unwrap()).contains(&panics), "{output}: {panics} panics: {stderr}");
+        assert_eq!(outputs(dir.path()), Vec::<String>::new(), "{output}: a panicked render left files behind");
+    }
+}

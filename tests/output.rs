@@ -1,6 +1,7 @@
 //! The image files read back: EXR channels hold exactly the rendered
 //! buffers, PNG and PPM hold the documented tone map.
 
+use sphere::provenance::Provenance;
 use sphere::{RenderOptions, Scene, output, render};
 
 const SCENE: &str = r#"{
@@ -20,9 +21,26 @@ fn exr_png_and_ppm_hold_the_render() {
     let dir = tempfile::tempdir().unwrap();
 
     let exr_path = dir.path().join("t.exr");
-    output::write_image(&exr_path, &image, 1.0).unwrap();
+    let options = RenderOptions::default();
+    let made = Provenance::of_render(&scene.settings, &options, "t.json", Some(SCENE.as_bytes()));
+    output::write_image(&exr_path, &image, 1.0, &made).unwrap();
     let file = exr::prelude::read_first_flat_layer_from_file(&exr_path).unwrap();
     let layer = &file.layer_data;
+    // How it was made, as text attributes `sphere:KEY`, every one of them.
+    let header: Vec<(String, String)> = layer
+        .attributes
+        .other
+        .iter()
+        .filter_map(|(k, v)| match v {
+            exr::prelude::AttributeValue::Text(t) => Some((k.to_string(), t.to_string())),
+            _ => None,
+        })
+        .collect();
+    for (key, value) in &made.attributes {
+        let found = header.iter().find(|(k, _)| *k == format!("sphere:{key}")).map(|(_, v)| v);
+        assert_eq!(found, Some(value), "sphere:{key}");
+    }
+    assert_eq!(made.get("scene_sha256"), Some(sphere::provenance::sha256_hex(SCENE.as_bytes()).as_str()));
     assert_eq!((layer.size.0, layer.size.1), (24, 12));
     let channel = |name: &str| -> Vec<f32> {
         let c =
@@ -50,12 +68,12 @@ fn exr_png_and_ppm_hold_the_render() {
     assert!(steps.iter().all(|&s| s >= 5.0), "every pixel marches at least a few steps");
 
     let png_path = dir.path().join("t.png");
-    output::write_image(&png_path, &image, 1.5).unwrap();
+    output::write_image(&png_path, &image, 1.5, &Provenance::default()).unwrap();
     let png = image::open(&png_path).unwrap().to_rgb8();
     assert_eq!(png.as_raw(), &sphere::output::srgb8(&image, 1.5));
 
     let ppm_path = dir.path().join("t.ppm");
-    output::write_image(&ppm_path, &image, 1.5).unwrap();
+    output::write_image(&ppm_path, &image, 1.5, &Provenance::default()).unwrap();
     let ppm = std::fs::read(&ppm_path).unwrap();
     let header = b"P6\n24 12\n255\n";
     assert_eq!(&ppm[..header.len()], header);
@@ -85,13 +103,16 @@ fn streamed_outputs_are_the_tone_map_of_the_whole_film() {
             let whole = render(&scene, &scene.settings, &options, &|_| {}).unwrap();
             let expected = output::srgb8(&whole.image, 1.5);
             let png_path = dir.path().join("s.png");
-            let stats = output::render_to_file(&png_path, &scene, &scene.settings, &options, &|_| {}).unwrap();
+            let stats =
+                output::render_to_file(&png_path, &scene, &scene.settings, &options, &Provenance::default(), &|_| {})
+                    .unwrap();
             assert_eq!(stats.counters, whole.stats.counters, "{engine}, {threads} threads: the same work");
             let png = image::open(&png_path).unwrap().to_rgb8();
             assert_eq!(png.dimensions(), (37, 150));
             assert!(png.as_raw() == &expected, "{engine}, {threads} threads: the PNG is not the film's tone map");
             let ppm_path = dir.path().join("s.ppm");
-            output::render_to_file(&ppm_path, &scene, &scene.settings, &options, &|_| {}).unwrap();
+            output::render_to_file(&ppm_path, &scene, &scene.settings, &options, &Provenance::default(), &|_| {})
+                .unwrap();
             let ppm = std::fs::read(&ppm_path).unwrap();
             let header = b"P6\n37 150\n255\n";
             assert_eq!(&ppm[..header.len()], header);
@@ -170,4 +191,25 @@ fn a_failing_row_sink_or_a_cancel_stops_a_streamed_render() {
         drop(film);
         assert!(written < 16 * 400 * 3, "{threads} threads: every row was written after the cancel");
     }
+}
+
+/// A PNG carries how it was made as `sphere:KEY` text chunks, as an EXR
+/// does as attributes.
+#[test]
+fn png_text_says_how_it_was_made() {
+    let scene = Scene::from_json(SCENE, "t.json").unwrap();
+    let options = RenderOptions { engine: "baseline".into(), ..RenderOptions::default() };
+    let made = Provenance::of_render(&scene.settings, &options, "t.json", Some(SCENE.as_bytes()));
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("t.png");
+    output::render_to_file(&path, &scene, &scene.settings, &options, &made, &|_| {}).unwrap();
+    let reader = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&path).unwrap())).read_info().unwrap();
+    let text: Vec<(String, String)> =
+        reader.info().uncompressed_latin1_text.iter().map(|t| (t.keyword.clone(), t.text.clone())).collect();
+    assert_eq!(text.len(), made.attributes.len());
+    for (key, value) in &made.attributes {
+        assert!(text.contains(&(format!("sphere:{key}"), value.clone())), "sphere:{key} = {value}");
+    }
+    assert!(text.contains(&("sphere:engine".into(), "baseline".into())));
+    assert!(text.contains(&("sphere:spp".into(), "2".into())));
 }

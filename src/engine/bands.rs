@@ -65,15 +65,19 @@ where
 {
     let w = image.width;
     let done = AtomicU32::new(0);
+    // Set by a band that panics (a bug): the bands not yet started are
+    // skipped, as for a cancel, instead of each meeting the bug in turn.
+    let failed = AtomicBool::new(false);
     image
         .pixels
         .par_chunks_mut((w * band) as usize)
         .with_max_len(1)
         .enumerate()
         .map(|(i, pixels)| {
-            if job.cancel.load(Ordering::Relaxed) {
+            if job.cancel.load(Ordering::Relaxed) || failed.load(Ordering::Relaxed) {
                 return Counters::default();
             }
+            let _flag_on_panic = SetOnPanic(&failed);
             let c = fill(i as u32 * band, pixels);
             let rows = (pixels.len() / w as usize) as u32;
             (job.progress)(done.fetch_add(rows, Ordering::Relaxed) + rows);
@@ -116,6 +120,28 @@ impl Order {
     }
 }
 
+/// Sets its flag when dropped by a panicking thread.
+struct SetOnPanic<'a>(&'a AtomicBool);
+
+impl Drop for SetOnPanic<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.store(true, Ordering::Relaxed);
+        }
+    }
+}
+
+/// Halts the render when dropped by a panicking thread.
+struct HaltOnPanic<'a>(&'a Order);
+
+impl Drop for HaltOnPanic<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.halt();
+        }
+    }
+}
+
 fn rows<F>(job: &Job, sink: &mut RowSink, band: u32, fill: F) -> Result<Counters>
 where
     F: Fn(u32, &mut [Pixel]) -> Counters + Sync,
@@ -134,6 +160,9 @@ where
     let write = &mut *sink.write;
     let (sent, received) = mpsc::channel::<(u32, Vec<u8>)>();
     std::thread::scope(|scope| {
+        // Owned here, so that a panic in a band drops it as it unwinds: the
+        // writer's loop then ends and the scope's join of it returns.
+        let sent = sent;
         let order = &order;
         // The writer: bands arrive in any order and leave in order.
         let writer = scope.spawn(move || -> Result<()> {
@@ -156,6 +185,9 @@ where
         });
         let done = AtomicU32::new(0);
         let counters: Vec<Counters> = rayon::broadcast(|_| {
+            // A band that panics (a bug) halts the others, which would
+            // otherwise wait for its rows forever; the panic then goes on.
+            let _halt_on_panic = HaltOnPanic(order);
             let mut counters = Counters::default();
             let mut pixels = vec![Pixel::default(); w * band as usize];
             loop {

@@ -6,7 +6,7 @@ import sys
 import traceback
 from pathlib import Path
 
-from sphere_tools import errors
+from sphere_tools import errors, provenance
 from sphere_tools.errors import UserError
 from sphere_tools.ours import REPO
 
@@ -63,6 +63,9 @@ def cmd_compare(args) -> int:
     ours, ref = errors.input_file(args.ours, "image"), errors.input_file(args.ref, "reference")
     out_dir = errors.output_folder(args.out if args.out else REPORTS / ours.stem, "--out")
     m, maps = metrics.compare_files(ours, ref, args.exposure)
+    # How each was made (their EXR headers; a committed reference without one, by its manifest entry), said
+    # before any figure: a render with other settings than the reference's fails for that reason.
+    differ = provenance.differences(provenance.read(ours), reference_made(ref))
     # A report folder holds one run: the files an earlier compare wrote there go first (an index.html of an
     # earlier run would otherwise stand above this run's figures when this one has no --html).
     for name in REPORT_FILES:
@@ -71,11 +74,14 @@ def cmd_compare(args) -> int:
     scene = args.scene or (ref.stem if ref.resolve().parent == (REPO / "reference") else None)
     failures = thresholds.check(scene, m) if scene in thresholds.THRESHOLDS else None
     m_out = dict(m, ours=str(ours), reference=str(ref), thresholds_scene=scene if failures is not None else None)
+    m_out["settings_differ"] = differ
     metrics.dump(m_out, out_dir / "metrics.json")
     images = metrics.write_maps(maps, out_dir)
     if args.html:
         title = f"{ours.name} vs {ref.name}"
-        metrics.write_html(out_dir / "index.html", m, images, title, failures)
+        metrics.write_html(out_dir / "index.html", m, images, title, failures, differ)
+    if differ:
+        print("note: not rendered alike, so the figures compare different renders: " + "; ".join(differ))
     print(summary(m))
     print(
         f"wrote {out_dir / 'metrics.json'}, {images['diff']}, {images['flip']}" + (", index.html" if args.html else "")
@@ -88,6 +94,18 @@ def cmd_compare(args) -> int:
             return 1
         print(f"within the thresholds of {scene}")
     return 0
+
+
+def reference_made(ref: Path) -> dict:
+    """How the reference image `ref` was made: its header, or for reference/NAME.exr written before headers
+    were, its manifest entry."""
+    from sphere_tools import references
+
+    made = provenance.read(ref)
+    if made or ref.resolve().parent != references.REFERENCES.resolve():
+        return made
+    entry = references.load_manifest()["scenes"].get(ref.stem)
+    return provenance.of_reference(entry, references.scene_settings(entry)) if entry else {}
 
 
 def summary(m: dict) -> str:

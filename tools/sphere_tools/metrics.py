@@ -157,7 +157,12 @@ def write_maps(maps: dict, out_dir, stem: str = "") -> dict:
     return out
 
 
-def write_html(path, metrics: dict, images: dict, title: str, verdict: list | None = None) -> None:
+def write_html(
+    path, metrics: dict, images: dict, title: str, verdict: list | None = None, differ: list | None = None
+) -> None:
+    """The report page; `differ` lists the settings in which the two images were made differently."""
+    import html as escape
+
     rows = "\n".join(
         f"<tr><td>{k}</td><td>{v:.6g}</td></tr>" if isinstance(v, float) else f"<tr><td>{k}</td><td>{v}</td></tr>"
         for k, v in metrics.items()
@@ -171,6 +176,11 @@ def write_html(path, metrics: dict, images: dict, title: str, verdict: list | No
     if verdict is not None:
         verdict_html = "<p><b>within thresholds</b></p>" if not verdict else "<p><b>FAILS:</b></p><ul>"
         verdict_html += "".join(f"<li>{line}</li>" for line in verdict) + ("</ul>" if verdict else "")
+    if differ:
+        items = "".join(f"<li>{escape.escape(line)}</li>" for line in differ)
+        verdict_html = f"<p><b>Not rendered alike</b> (the figures compare different renders):</p><ul>{items}</ul>" + (
+            verdict_html
+        )
     figure = "".join(
         f'<figure><img src="{images[k]}"><figcaption>{cap}</figcaption></figure>'
         for k, cap in [

@@ -8,7 +8,7 @@ import time
 from importlib import metadata
 from pathlib import Path
 
-from sphere_tools import exr, reference
+from sphere_tools import exr, provenance, reference
 from sphere_tools import scene as scene_mod
 from sphere_tools.ours import REPO
 
@@ -69,9 +69,8 @@ def render_to(scene_path, out, size=None, spp=None, shadows=None, max_depth=None
     t0 = time.perf_counter()
     channels, timing, mesh_error = reference.render(sc, segments)
     wall = time.perf_counter() - t0
-    exr.write(out, channels, {"name": "sphere-reference"})
     s = sc.settings
-    return {
+    entry = {
         "scene": str(scene_path.resolve().relative_to(REPO))
         if scene_path.resolve().is_relative_to(REPO)
         else str(scene_path),
@@ -90,6 +89,21 @@ def render_to(scene_path, out, size=None, spp=None, shadows=None, max_depth=None
         "seconds_build": round(timing["build_s"], 3),
         "seconds_trace": round(timing["trace_s"], 3),
     }
+    exr.write(out, channels, header(entry, s))
+    return entry
+
+
+def header(entry: dict, settings: dict | None = None) -> dict:
+    """The EXR header attributes of the reference `entry` describes: how it was made (provenance.of_reference),
+    with the scene's own settings read from its file unless given."""
+    made = provenance.of_reference(entry, settings if settings is not None else scene_settings(entry))
+    return {"name": "sphere-reference", **provenance.attributes(made)}
+
+
+def scene_settings(entry: dict) -> dict:
+    """The settings of the scene file a manifest entry names (relative to the checkout unless absolute)."""
+    path = Path(entry["scene"])
+    return scene_mod.load(path if path.is_absolute() else REPO / path).settings
 
 
 def reference_task(name: str, size, spp) -> tuple[dict, dict]:
@@ -130,7 +144,7 @@ def regenerate(names=None, size=SIZE, spp=SPP, log=print, workers=None, schedule
         finished = ((n, reference_task(n, size, spp)) for n in todo)
     for name, (entry, channels) in finished:
         tmp = REFERENCES / f".{name}.exr.tmp"
-        exr.write(tmp, channels, {"name": "sphere-reference"})
+        exr.write(tmp, channels, header(entry))
         tmp.replace(REFERENCES / f"{name}.exr")
         manifest["scenes"][name] = entry
         _write_json(MANIFEST, manifest)

@@ -60,6 +60,12 @@ def test_the_image_equals_the_clis_exr_to_the_bit(sphere_bin, tmp_path):
     r.save(mine)
     again = exr.read(mine)
     assert all(np.array_equal(again[k], cli[k]) for k in cli), sorted(cli)
+    # With the same header, but for the scene's name as each was given it.
+    from sphere_tools import provenance
+
+    py_made, cli_made = provenance.read(mine), provenance.read(out)
+    assert py_made == dict(r.made) and py_made["engine"] == "simd" and py_made["precision"] == "f32"
+    assert {k: v for k, v in py_made.items() if k != "scene"} == {k: v for k, v in cli_made.items() if k != "scene"}
 
 
 def test_settings_override_for_one_render_and_the_scene_keeps_its_own():

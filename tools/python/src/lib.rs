@@ -14,6 +14,7 @@ use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueEr
 use pyo3::prelude::*;
 use sphere::engine::{self, Culling, Precision, RenderOptions};
 use sphere::film::{Image, Pixel};
+use sphere::provenance::{self, Provenance};
 use sphere::rotation::RotationConvention;
 use sphere::stepping::Stepping;
 use sphere::{Error, output, probe};
@@ -45,6 +46,8 @@ fn to_py(e: Error) -> PyErr {
 struct Scene {
     scene: sphere::Scene,
     source: String,
+    /// The SHA-256 of the scene's text, for the images' headers.
+    sha256: String,
 }
 
 #[pymethods]
@@ -53,7 +56,9 @@ impl Scene {
     #[staticmethod]
     fn load(path: PathBuf) -> PyResult<Scene> {
         let scene = sphere::Scene::load(&path).map_err(to_py)?;
-        Ok(Scene { scene, source: path.display().to_string() })
+        let bytes = std::fs::read(&path)
+            .map_err(|e| to_py(Error::Io { file: path.display().to_string(), message: e.to_string() }))?;
+        Ok(Scene { scene, source: path.display().to_string(), sha256: provenance::sha256_hex(&bytes) })
     }
 
     /// Parses scene JSON; `source` names it in error messages.
@@ -61,7 +66,7 @@ impl Scene {
     #[pyo3(signature = (text, source = "<string>"))]
     fn from_json(text: &str, source: &str) -> PyResult<Scene> {
         let scene = sphere::Scene::from_json(text, source).map_err(to_py)?;
-        Ok(Scene { scene, source: source.to_string() })
+        Ok(Scene { scene, source: source.to_string(), sha256: provenance::sha256_hex(text.as_bytes()) })
     }
 
     /// What `sphere info --json` prints, as JSON text.
@@ -151,7 +156,12 @@ impl Request {
 /// GIL, waking every 50 ms to let Python handle signals: Ctrl-C stops the
 /// render between bands and raises `KeyboardInterrupt`.
 #[pyfunction]
-fn render<'py>(py: Python<'py>, scene: &Scene, request: &str) -> PyResult<(Bound<'py, PyArray3<f32>>, String, String)> {
+#[allow(clippy::type_complexity)]
+fn render<'py>(
+    py: Python<'py>,
+    scene: &Scene,
+    request: &str,
+) -> PyResult<(Bound<'py, PyArray3<f32>>, String, String, Vec<(String, String)>)> {
     let request: Request = serde_json::from_str(request)
         .map_err(|e| PyRuntimeError::new_err(format!("internal error: a malformed render request: {e}")))?;
     let (options, settings) = request.options(scene)?;
@@ -192,7 +202,9 @@ fn render<'py>(py: Python<'py>, scene: &Scene, request: &str) -> PyResult<(Bound
     let (w, h) = (settings.width as usize, settings.height as usize);
     let stats = render.stats.to_json((w * h) as u64).to_string();
     let film = render.image.into_channels().into_pyarray(py).reshape([h, w, Pixel::CHANNELS.len()])?;
-    Ok((film, stats, settings.to_json().to_string()))
+    let mut made = Provenance::of_render(&settings, &options, &scene.source, None);
+    made.attributes.insert(3, ("scene_sha256".to_string(), scene.sha256.clone()));
+    Ok((film, stats, settings.to_json().to_string(), made.attributes))
 }
 
 /// The signed distance of object `index` of `scene` at each row of
@@ -252,12 +264,12 @@ fn to_srgb8<'py>(
 }
 
 /// Writes the film as the CLI does (format by extension: .png, .exr, .ppm;
-/// atomically).
+/// atomically), with `made` (how the render was made) in its header.
 #[pyfunction]
-fn save(film: PyReadonlyArray3<'_, f32>, path: PathBuf, exposure: f64) -> PyResult<()> {
+fn save(film: PyReadonlyArray3<'_, f32>, path: PathBuf, exposure: f64, made: Vec<(String, String)>) -> PyResult<()> {
     output::Format::from_path(&path).map_err(to_py)?;
     let image = image(&film)?;
-    output::write_image(&path, &image, exposure).map_err(to_py)
+    output::write_image(&path, &image, exposure, &Provenance { attributes: made }).map_err(to_py)
 }
 
 /// The engines as JSON text (the default first).

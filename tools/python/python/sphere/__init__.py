@@ -110,9 +110,15 @@ class Render:
     :attr:`object_id`, which is converted to int32.
     """
 
-    __slots__ = ("film", "settings", "stats")
+    __slots__ = ("film", "made", "settings", "stats")
 
-    def __init__(self, film: np.ndarray, stats: dict[str, Any], settings: dict[str, Any]) -> None:
+    def __init__(
+        self,
+        film: np.ndarray,
+        stats: dict[str, Any],
+        settings: dict[str, Any],
+        made: list[tuple[str, str]] | None = None,
+    ) -> None:
         #: (H, W, 10) float32: the channels of :data:`CHANNELS`.
         self.film = film
         #: Wall time (s), threads, rays by kind, steps, lane slots and
@@ -121,6 +127,10 @@ class Render:
         self.stats = stats
         #: The settings the render used (the scene's, with the overrides).
         self.settings = settings
+        #: How it was made, as the header of a saved image records it
+        #: (``sphere:KEY`` attributes: renderer, revision, scene and its
+        #: SHA-256, engine, precision, culling, every setting).
+        self.made = list(made or [])
 
     @property
     def width(self) -> int:
@@ -169,7 +179,7 @@ class Render:
     def save(self, path: str | os.PathLike[str]) -> None:
         """Writes the image as ``sphere render -o`` does (.png, .exr with
         every layer, .ppm), atomically."""
-        _native.save(self.film, os.fspath(path), float(self.settings["exposure"]))
+        _native.save(self.film, os.fspath(path), float(self.settings["exposure"]), self.made)
 
     def __repr__(self) -> str:
         return f"<sphere.Render {self.width}x{self.height}, {self.stats['wall_time']:.3f} s>"
@@ -245,8 +255,8 @@ def render(
         text = json.dumps(request, allow_nan=False)
     except (TypeError, ValueError) as e:
         raise ValueError(f"settings: not expressible as JSON: {e}") from None
-    film, stats, used = _native.render(scene._native, text)
-    return Render(film, json.loads(stats), json.loads(used))
+    film, stats, used, made = _native.render(scene._native, text)
+    return Render(film, json.loads(stats), json.loads(used), made)
 
 
 def sdf(scene: Scene, object_index: int, points: Any, *, rotation_convention: str | None = None) -> np.ndarray:
