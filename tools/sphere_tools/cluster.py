@@ -12,8 +12,11 @@ from pathlib import Path
 TOOLS = Path(__file__).resolve().parents[1]
 
 
-def run(tasks, workers: int | None = None, scheduler: str | None = None, log=print, retries: int = 2):
-    """Yields (key, result) of every (key, fn, args) in `tasks` as each finishes."""
+def run(tasks, workers: int | None = None, scheduler: str | None = None, log=print, retries: int = 2, ship=None):
+    """Yields (key, result) of every (key, fn, args) in `tasks` as each finishes. `ship`, a renderer binary's
+    path (or an `ours.Shipment` of it), goes to the workers with the tasks (once to each, as a Dask
+    dependency): a worker without that file keeps it where `ours.from_spec` finds it, so a cluster whose
+    machines lack the build needs nothing done."""
     from distributed import Client, LocalCluster, as_completed
 
     if not tasks:
@@ -36,6 +39,12 @@ def run(tasks, workers: int | None = None, scheduler: str | None = None, log=pri
         client = Client(cluster)
         log(f"cluster: {workers} local worker processes")
     try:
+        if ship is not None:
+            from sphere_tools import ours
+
+            shipment = ship if isinstance(ship, ours.Shipment) else ours.Shipment(ship)
+            shipment = client.scatter(shipment, hash=False)
+            tasks = [(key, _shipped, (shipment, fn, *args)) for key, fn, args in tasks]
         futures = [client.submit(fn, *args, key=key, pure=False, retries=retries) for key, fn, args in tasks]
         for future in as_completed(futures):
             yield future.key, future.result()
@@ -43,3 +52,9 @@ def run(tasks, workers: int | None = None, scheduler: str | None = None, log=pri
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _shipped(shipment, fn, *args):
+    """A task of `run` with a shipped binary: installed first (a no-op where it is), then the task."""
+    shipment.install()
+    return fn(*args)

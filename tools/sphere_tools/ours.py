@@ -161,8 +161,10 @@ class Binary:
         return str(self.path)
 
     def spec(self) -> tuple:
-        """What another process needs to make the same renderer (`from_spec`)."""
-        return ("binary", str(self.path))
+        """What another process needs to make the same renderer (`from_spec`): the path and the file's hash, so
+        that a worker without that file can be sent it (cluster.run's `ship`) and a rebuilt binary at the same
+        path is a different renderer."""
+        return ("binary", str(self.path), file_sha256(self.path))
 
     @property
     def flags(self) -> set[str]:
@@ -213,17 +215,69 @@ class Unsupported(RuntimeError):
 
 def from_spec(spec: tuple):
     """The renderer `spec()` described, made in this process (a Dask worker's, say): the module must be the
-    same build, the binary the same file."""
+    same build, the binary the same file (at its path, or as shipped to this machine: `Shipment`)."""
     if spec[0] == "binary":
-        if not Path(spec[1]).exists():
-            raise RuntimeError(f"no sphere binary at {spec[1]} on this machine")
-        return Binary(spec[1])
+        path, sha = Path(spec[1]), spec[2] if len(spec) > 2 else None
+        if path.exists() and (sha is None or file_sha256(path) == sha):
+            return Binary(path)
+        if sha is not None and shipped_path(sha).exists():
+            return Binary(shipped_path(sha))
+        import platform
+
+        raise RuntimeError(
+            f"no sphere binary {path} (sha256 {str(sha)[:12]}) on {platform.node()}, and none shipped here: "
+            "run the tasks through cluster.run(..., ship=PATH)"
+        )
     import sphere
 
     module = Module(sphere)
     if module.revision != spec[1]:
         raise RuntimeError(f"this machine's sphere module is {module.revision}, the run's is {spec[1]}")
     return module
+
+
+_SHA256: dict = {}
+
+
+def file_sha256(path) -> str:
+    """The SHA-256 of the file at `path`, remembered per (path, size, mtime) in this process."""
+    import hashlib
+
+    st = Path(path).stat()
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    if key not in _SHA256:
+        _SHA256[key] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    return _SHA256[key]
+
+
+def shipped_path(sha: str) -> Path:
+    """Where a binary shipped to this machine is kept: SPHERE_TOOLS_CACHE (default ~/.cache/sphere-tools)
+    /bin/SHA/sphere, shared by the worker processes of one machine."""
+    cache = Path(os.environ.get("SPHERE_TOOLS_CACHE") or Path.home() / ".cache" / "sphere-tools")
+    return cache / "bin" / sha / "sphere"
+
+
+class Shipment:
+    """A renderer binary sent to a worker with its tasks (cluster.run's `ship`): `install` writes it where
+    `from_spec` finds it, unless the worker has the same file at its own path already."""
+
+    def __init__(self, path):
+        self.path = str(path)
+        self.sha = file_sha256(path)
+        self.data = Path(path).read_bytes()
+
+    def install(self) -> None:
+        own = Path(self.path)
+        if own.exists() and file_sha256(own) == self.sha:
+            return
+        target = shipped_path(self.sha)
+        if target.exists():
+            return
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = target.with_name(f".sphere.{os.getpid()}.tmp")
+        tmp.write_bytes(self.data)
+        tmp.chmod(0o755)
+        tmp.replace(target)
 
 
 def backend():

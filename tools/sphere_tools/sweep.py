@@ -204,8 +204,15 @@ def sweep(
     that the times compared with each other are taken side by side. Blocks run here, or on a Dask cluster
     (`workers` local processes, or the cluster at `scheduler`; cluster.py). Each finished block is appended to
     `parts` (JSON lines, flushed and synced) as it comes, and a rerun with the same `parts` skips the blocks
-    already there with the same grid and renderer, so an interrupted sweep resumes."""
+    already there with the same grid and renderer, so an interrupted sweep resumes.
+
+    On a running cluster (`scheduler`) the renderer is the binary, which is shipped to workers that lack it:
+    the module in this process's environment cannot be sent (the workers' own may be another build)."""
     renderer = renderer or ours.backend()
+    if scheduler and isinstance(renderer, ours.Module):
+        ours.build()
+        renderer = ours.Binary(ours.binary())
+        log(f"cluster at {scheduler}: rendering with {renderer} (shipped to workers that lack it)")
     manifest = references.load_manifest()
     blocks = {}
     defaults = set()
@@ -251,7 +258,8 @@ def sweep(
     if workers or scheduler:
         from sphere_tools import cluster
 
-        finished = cluster.run(todo, workers=workers, scheduler=scheduler, log=log)
+        ship = renderer.path if isinstance(renderer, ours.Binary) else None
+        finished = cluster.run(todo, workers=workers, scheduler=scheduler, log=log, ship=ship)
     else:
         finished = ((key, fn(*args)) for key, fn, args in todo)
     for key, block in finished:

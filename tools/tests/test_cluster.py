@@ -136,3 +136,28 @@ def test_references_on_workers_equal_a_serial_run_and_resume(tmp_path, monkeypat
     references.regenerate(["sphere", "plane"], log=lines.append)
     assert any("resuming: 1 references" in line for line in lines), lines
     assert not (parallel / "sphere.exr").exists() and (parallel / "plane.exr").exists()
+
+
+def test_a_worker_without_the_binary_is_shipped_it(sphere_bin, tmp_path, monkeypatch):
+    """A worker lacking the binary (the file the run names is gone from the machine, as on another one) gets it
+    with the tasks and renders the same rows; without shipping, the task fails with a message saying so."""
+    import shutil
+
+    from sphere_tools import cluster
+
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("SPHERE_TOOLS_CACHE", str(cache))  # the worker processes inherit it
+    mine = tmp_path / "build" / "sphere"
+    mine.parent.mkdir()
+    shutil.copy2(sphere_bin, mine)
+    spec = ours.Binary(mine).spec()
+    configs = [sweep.Config("sphere", "simd", "bounded", p, "floor", 1e-3, None, 1) for p in ("f32", "f64")]
+    serial = sweep.run_block(spec, configs, 1, 1)
+    shipment = ours.Shipment(mine)
+    mine.unlink()
+    with pytest.raises(RuntimeError, match="none shipped here"):
+        dict(cluster.run([("lost", sweep.run_block, (spec, configs, 1, 1))], workers=1, retries=0))
+    got = dict(cluster.run([("shipped", sweep.run_block, (spec, configs, 1, 1))], workers=2, ship=shipment))
+    assert (cache / "bin" / spec[2] / "sphere").exists()
+    keep = ("config", "flip", "psnr", "iou_min", "frac_gt1", "steps", "stalls")
+    assert [{k: r[k] for k in keep} for r in got["shipped"]] == [{k: r[k] for k in keep} for r in serial]
