@@ -34,6 +34,38 @@ impl Mandelbulb {
     pub fn bound_radius(&self) -> f64 {
         2f64.powf(1.0 / (self.power - 1.0))
     }
+
+    /// The power as a whole number, when it is one (8 by default, and in
+    /// every scene so far): the iteration then needs no angle, since
+    /// cos nθ + i·sin nθ = (cos θ + i·sin θ)ⁿ, the same function without
+    /// acos, atan2, sin and cos, which on SIMD lanes are scalar libm calls
+    /// made one lane at a time (84% of a Mandelbulb scene's time with them).
+    pub fn whole_power(&self) -> Option<u32> {
+        (self.power.fract() == 0.0 && (1.0..=64.0).contains(&self.power)).then_some(self.power as u32)
+    }
+}
+
+/// (c + i·s)ᵏ for a unit complex number c + i·s: (cos kα, sin kα) for
+/// (cos α, sin α), by squaring (three squarings and a product for k = 8).
+#[inline(always)]
+fn unit_power<R: Real>(c: R, s: R, k: u32) -> (R, R) {
+    let mul = |(a, b): (R, R), (x, y): (R, R)| (a * x - b * y, a * y + b * x);
+    let mut base = (c, s);
+    let mut k = k;
+    while k & 1 == 0 {
+        base = mul(base, base);
+        k >>= 1;
+    }
+    let mut result = base;
+    k >>= 1;
+    while k > 0 {
+        base = mul(base, base);
+        if k & 1 == 1 {
+            result = mul(result, base);
+        }
+        k >>= 1;
+    }
+    result
 }
 
 impl Default for Mandelbulb {
@@ -45,6 +77,15 @@ impl Default for Mandelbulb {
 impl Sdf for Mandelbulb {
     #[inline(always)]
     fn distance<R: Real>(&self, p: Vec3<R>) -> R {
+        self.estimate(p, self.whole_power())
+    }
+}
+
+impl Mandelbulb {
+    /// The distance estimate at `p`, iterating without angles when given
+    /// the power as a whole number `whole`, with them otherwise.
+    #[inline(always)]
+    fn estimate<R: Real>(&self, p: Vec3<R>, whole: Option<u32>) -> R {
         let one = R::of(1.0);
         let n = R::of(self.power);
         let bailout = R::of(self.bailout);
@@ -59,13 +100,29 @@ impl Sdf for Mandelbulb {
                 break;
             }
             // clamp also maps the 0/0 of z = 0 to a finite angle.
-            let theta = (z.y / r).clamp(-one, one).acos() * n;
-            let phi = z.z.atan2(z.x) * n;
+            let cos_theta = (z.y / r).clamp(-one, one);
+            let ((cos_nt, sin_nt), (cos_np, sin_np)) = match whole {
+                Some(k) => {
+                    // θ is in [0, π], so sin θ = ρ/r ≥ 0 with ρ the distance
+                    // from the polar axis; φ = atan2(z, x) has cos φ = x/ρ,
+                    // sin φ = z/ρ, and (1, 0) where ρ = 0, as atan2(0, 0) = 0.
+                    let zero = R::of(0.0);
+                    let rho = (z.x.sq() + z.z.sq()).sqrt();
+                    let sin_theta = R::select(r.gt(zero), (rho / r).min(one), zero);
+                    let on_axis = rho.gt(zero);
+                    let (cos_phi, sin_phi) = (R::select(on_axis, z.x / rho, one), R::select(on_axis, z.z / rho, zero));
+                    (unit_power(cos_theta, sin_theta, k), unit_power(cos_phi, sin_phi, k))
+                }
+                None => {
+                    let theta = cos_theta.acos() * n;
+                    let phi = z.z.atan2(z.x) * n;
+                    ((theta.cos(), theta.sin()), (phi.cos(), phi.sin()))
+                }
+            };
             let r_pow = power(r, n - one);
             let new_dr = n * r_pow * dr + one;
             let zr = r_pow * r;
-            let sin_theta = theta.sin();
-            let new_z = Vec3::new(sin_theta * phi.cos(), theta.cos(), sin_theta * phi.sin()) * zr + p;
+            let new_z = Vec3::new(sin_nt * cos_np, cos_nt, sin_nt * sin_np) * zr + p;
             z = Vec3::select(active, new_z, z);
             dr = R::select(active, new_dr, dr);
             r = z.length();
@@ -126,6 +183,40 @@ mod tests {
                     ];
                 }
                 assert!(escaped, "power {power}: {c:?} did not escape");
+            }
+        }
+    }
+
+    #[test]
+    fn whole_powers_of_unit_numbers_are_the_angle_multiples() {
+        for k in 1..=32 {
+            for i in 0..50 {
+                let a = i as f64 * 0.1357 - 3.0;
+                let (c, s) = unit_power(a.cos(), a.sin(), k);
+                let (want_c, want_s) = ((k as f64 * a).cos(), (k as f64 * a).sin());
+                assert!((c - want_c).abs() < 1e-13 && (s - want_s).abs() < 1e-13, "k {k}, angle {a}: {c}, {s}");
+            }
+        }
+    }
+
+    /// The whole-power iteration (no angles) is the trigonometric one: the
+    /// same estimate, to rounding, at points in, near and outside the bulb,
+    /// on the polar axis and at the origin, for several powers.
+    #[test]
+    fn the_angle_free_iteration_is_the_trigonometric_one() {
+        for power in [2.0, 3.0, 8.0, 9.0] {
+            let s = Mandelbulb { power, ..Mandelbulb::default() };
+            let k = s.whole_power();
+            assert_eq!(k, Some(power as u32));
+            let mut points = vec![(0.0, 0.0, 0.0), (0.0, 0.7, 0.0), (0.0, -0.9, 0.0), (0.0, 1.5, 0.0)];
+            for i in 0..400 {
+                let (a, b, r) = (i as f64 * 0.37, i as f64 * 0.11, 0.2 + (i % 40) as f64 * 0.03);
+                points.push((r * a.cos() * b.cos(), r * b.sin(), r * a.sin() * b.cos()));
+            }
+            for (x, y, z) in points {
+                let p = Vec3::new(x, y, z);
+                let (u, v) = (s.estimate(p, k), s.estimate(p, None));
+                assert!((u - v).abs() <= 1e-9 * (1.0 + v.abs()), "power {power} at ({x}, {y}, {z}): {u} vs {v}");
             }
         }
     }
