@@ -109,8 +109,9 @@ impl Mandelbulb {
                     let zero = R::of(0.0);
                     let rho = (z.x.sq() + z.z.sq()).sqrt();
                     let sin_theta = R::select(r.gt(zero), (rho / r).min(one), zero);
-                    let on_axis = rho.gt(zero);
-                    let (cos_phi, sin_phi) = (R::select(on_axis, z.x / rho, one), R::select(on_axis, z.z / rho, zero));
+                    let off_axis = rho.gt(zero);
+                    let (cos_phi, sin_phi) =
+                        (R::select(off_axis, z.x / rho, one), R::select(off_axis, z.z / rho, zero));
                     (unit_power(cos_theta, sin_theta, k), unit_power(cos_phi, sin_phi, k))
                 }
                 None => {
