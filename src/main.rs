@@ -237,8 +237,18 @@ fn render(args: RenderArgs) -> Result<(), Error> {
         output::check_writable(path)?;
     }
     engine::by_name(&args.engine)?;
+    let scene_name = args.scene.display().to_string();
     let loading = Instant::now();
-    let scene = Scene::load(&args.scene)?;
+    let text = Scene::read_text(&args.scene)?;
+    // The file's SHA-256, for the image's header, on a second thread while
+    // this one parses the same text (25 MB hash in ~17 ms beside ~150 ms).
+    let (scene, scene_sha256) = std::thread::scope(|s| {
+        let hashing = s.spawn(|| sphere::provenance::sha256_hex(text.as_bytes()));
+        let scene = Scene::from_json(&text, &scene_name);
+        (scene, hashing.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
+    });
+    drop(text);
+    let scene = scene?;
     let load_time = loading.elapsed();
     let settings = apply_overrides(scene.settings.clone(), &args)?;
     let options = RenderOptions {
@@ -252,13 +262,9 @@ fn render(args: RenderArgs) -> Result<(), Error> {
         },
         specialize: !args.no_specialization,
     };
-    let scene_name = args.scene.display().to_string();
     engine::check_magnitudes(&scene, &settings, options.precision, &scene_name)?;
     // Recorded in the image's header (an EXR's attributes, a PNG's text).
-    let scene_bytes =
-        std::fs::read(&args.scene).map_err(|e| Error::Io { file: scene_name.clone(), message: e.to_string() })?;
-    let provenance = Provenance::of_render(&settings, &options, &scene_name, Some(&scene_bytes));
-    drop(scene_bytes);
+    let provenance = Provenance::of_render(&settings, &options, &scene_name, Some(scene_sha256));
 
     let rows = AtomicU32::new(0);
     // A stand-in for a bug, for tests/cli.rs: a panic inside a band once

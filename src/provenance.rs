@@ -23,17 +23,17 @@ pub struct Provenance {
 }
 
 impl Provenance {
-    /// What a render of the scene named `scene` (its file's bytes in
-    /// `scene_bytes` when it came from a file) with `settings` and
+    /// What a render of the scene named `scene` (its file's [`sha256_hex`]
+    /// in `scene_sha256` when it came from a file) with `settings` and
     /// `options` records.
-    pub fn of_render(settings: &Settings, options: &RenderOptions, scene: &str, scene_bytes: Option<&[u8]>) -> Self {
+    pub fn of_render(settings: &Settings, options: &RenderOptions, scene: &str, scene_sha256: Option<String>) -> Self {
         let mut attributes = vec![
             ("renderer".to_string(), format!("sphere {}", env!("CARGO_PKG_VERSION"))),
             ("revision".to_string(), revision()),
             ("scene".to_string(), scene.to_string()),
         ];
-        if let Some(bytes) = scene_bytes {
-            attributes.push(("scene_sha256".to_string(), sha256_hex(bytes)));
+        if let Some(hash) = scene_sha256 {
+            attributes.push(("scene_sha256".to_string(), hash));
         }
         attributes.extend([
             ("engine".to_string(), options.engine.clone()),
@@ -115,7 +115,7 @@ mod tests {
     fn every_setting_and_option_is_recorded() {
         let settings = Settings { spp: 3, shadows: crate::settings::Shadows::Soft { k: 8.0 }, ..Settings::default() };
         let options = RenderOptions { engine: "baseline".into(), ..RenderOptions::default() };
-        let p = Provenance::of_render(&settings, &options, "s.json", Some(b"abc"));
+        let p = Provenance::of_render(&settings, &options, "s.json", Some(sha256_hex(b"abc")));
         for (key, value) in [
             ("engine", "baseline"),
             ("precision", "f64"),

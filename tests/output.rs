@@ -22,7 +22,12 @@ fn exr_png_and_ppm_hold_the_render() {
 
     let exr_path = dir.path().join("t.exr");
     let options = RenderOptions::default();
-    let made = Provenance::of_render(&scene.settings, &options, "t.json", Some(SCENE.as_bytes()));
+    let made = Provenance::of_render(
+        &scene.settings,
+        &options,
+        "t.json",
+        Some(sphere::provenance::sha256_hex(SCENE.as_bytes())),
+    );
     output::write_image(&exr_path, &image, 1.0, &made).unwrap();
     let file = exr::prelude::read_first_flat_layer_from_file(&exr_path).unwrap();
     let layer = &file.layer_data;
@@ -199,7 +204,12 @@ fn a_failing_row_sink_or_a_cancel_stops_a_streamed_render() {
 fn png_text_says_how_it_was_made() {
     let scene = Scene::from_json(SCENE, "t.json").unwrap();
     let options = RenderOptions { engine: "baseline".into(), ..RenderOptions::default() };
-    let made = Provenance::of_render(&scene.settings, &options, "t.json", Some(SCENE.as_bytes()));
+    let made = Provenance::of_render(
+        &scene.settings,
+        &options,
+        "t.json",
+        Some(sphere::provenance::sha256_hex(SCENE.as_bytes())),
+    );
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("t.png");
     output::render_to_file(&path, &scene, &scene.settings, &options, &made, &|_| {}).unwrap();

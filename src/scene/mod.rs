@@ -64,14 +64,19 @@ pub struct Scene {
 impl Scene {
     /// Reads and validates a scene file.
     pub fn load(path: &Path) -> Result<Scene> {
-        let text = std::fs::read_to_string(path).map_err(|e| match e.kind() {
+        Scene::from_json(&Scene::read_text(path)?, &path.display().to_string())
+    }
+
+    /// A scene file's text, for [`Scene::from_json`] (and whatever else
+    /// wants the same bytes, such as their hash, without a second read).
+    pub fn read_text(path: &Path) -> Result<String> {
+        std::fs::read_to_string(path).map_err(|e| match e.kind() {
             // Bytes that are not UTF-8 are malformed input, not a file that cannot be read.
             std::io::ErrorKind::InvalidData => {
                 Error::invalid(&path.display().to_string(), "", "not UTF-8 text (a scene file is JSON)")
             }
             _ => Error::io(path, &e),
-        })?;
-        Scene::from_json(&text, &path.display().to_string())
+        })
     }
 
     /// The first length or emission in the scene, or distance in

@@ -4,13 +4,13 @@
 //! The document is walked by hand rather than through serde derives so that
 //! every message can say exactly where the problem is
 //! (`objects[3].params.radius: must be > 0, got -1`). The walk is over a
-//! [`Json`] tree borrowed from the text, and `objects` is not built as one
-//! tree: each object's tree is read, turned into an [`Object`] and dropped
-//! as the parser goes (a scene of 100,000 objects loads in a fraction of
+//! [`json::Tape`] borrowed from the text, and `objects` is not read as one
+//! tape: each object is read into the same tape, turned into an [`Object`]
+//! and cleared as the parser goes (a scene of 100,000 objects loads in a fraction of
 //! the memory and time of a whole `serde_json::Value`). A path is written
 //! out only for an error ([`Node::path`]).
 
-use super::json::{Json, JsonVisitor, Key};
+use super::json::{self, Entry, Key, Push, Tape};
 use super::{CameraSpec, Material, Object, PointLight, Scene};
 use crate::error::{Error, Result};
 use crate::rotation::RotationConvention;
@@ -35,15 +35,7 @@ pub(super) fn parse_scene(text: &str, file: &str) -> Result<Scene> {
     // Checked in the order of the old whole-tree walk: the unknown fields,
     // the camera, the lights, the objects, the render block.
     let root = Node::root(&top.rest, file);
-    let fields = match &top.rest {
-        Json::Object(fields) => fields,
-        other => return Err(root.error(format!("must be an object, got {}", other.type_name()))),
-    };
-    for (key, _) in fields {
-        if !["camera", "pointlight", "pointlights", "objects", "render"].contains(&key.as_ref()) {
-            return Err(root.unknown_field(key, &["camera", "pointlight", "pointlights", "objects", "render"]));
-        }
-    }
+    root.allow_only(&["camera", "pointlight", "pointlights", "objects", "render"])?;
     let camera = camera(&root.required("camera")?)?;
     let lights = lights(&root)?;
     let objects = match top.objects {
@@ -58,11 +50,11 @@ pub(super) fn parse_scene(text: &str, file: &str) -> Result<Scene> {
     Ok(Scene { camera, lights, lights_listed, objects, settings })
 }
 
-/// The document's top level: every field but `objects` as a tree (in
+/// The document's top level: every field but `objects` as a tape (in
 /// `rest`, with `objects` as null), and `objects` read one object at a time
 /// into the scene's objects, or the first error among them.
 struct TopLevel<'t> {
-    rest: Json<'t>,
+    rest: Tape<'t>,
     objects: Option<Result<Vec<Object>>>,
 }
 
@@ -81,6 +73,13 @@ impl<'de> DeserializeSeed<'de> for TopLevelSeed<'_> {
     }
 }
 
+impl TopLevelSeed<'_> {
+    /// A top level that is not an object, kept for the walk to refuse by its type.
+    fn other<'t>(entry: Entry<'t>) -> TopLevel<'t> {
+        TopLevel { rest: vec![entry], objects: None }
+    }
+}
+
 impl<'de> Visitor<'de> for TopLevelSeed<'_> {
     type Value = TopLevel<'de>;
 
@@ -89,42 +88,47 @@ impl<'de> Visitor<'de> for TopLevelSeed<'_> {
     }
 
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> std::result::Result<TopLevel<'de>, A::Error> {
-        let mut fields = Vec::new();
+        let mut rest = vec![Entry::Object { end: 0 }];
         let mut objects = None;
         while let Some(Key(key)) = map.next_key()? {
-            if key == "objects" {
+            let objects_here = key == "objects";
+            let print = json::fingerprint(&key);
+            rest.push(Entry::Key(key, print));
+            if objects_here {
                 // A second `objects` replaces the first, as a repeated key
-                // does everywhere (see `Json::get`).
+                // does everywhere (see `json::get`).
                 objects = Some(map.next_value_seed(ObjectsSeed { file: self.file })?);
-                fields.push((key, Json::Null));
+                rest.push(Entry::Null);
             } else {
-                fields.push((key, map.next_value()?));
+                map.next_value_seed(Push(&mut rest))?;
             }
         }
-        Ok(TopLevel { rest: Json::Object(fields), objects })
+        rest[0] = Entry::Object { end: rest.len() };
+        Ok(TopLevel { rest, objects })
     }
 
-    // Anything else is kept as it is, for the walk to refuse by its type.
     fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> std::result::Result<TopLevel<'de>, A::Error> {
-        Ok(TopLevel { rest: JsonVisitor.visit_seq(seq)?, objects: None })
+        let mut rest = Tape::new();
+        Push(&mut rest).visit_seq(seq)?;
+        Ok(TopLevel { rest, objects: None })
     }
     fn visit_unit<E: de::Error>(self) -> std::result::Result<TopLevel<'de>, E> {
-        Ok(TopLevel { rest: Json::Null, objects: None })
+        Ok(Self::other(Entry::Null))
     }
     fn visit_bool<E: de::Error>(self, v: bool) -> std::result::Result<TopLevel<'de>, E> {
-        Ok(TopLevel { rest: Json::Bool(v), objects: None })
+        Ok(Self::other(Entry::Bool(v)))
     }
     fn visit_i64<E: de::Error>(self, v: i64) -> std::result::Result<TopLevel<'de>, E> {
-        Ok(TopLevel { rest: Json::Number(v as f64), objects: None })
+        Ok(Self::other(Entry::Number(v as f64)))
     }
     fn visit_u64<E: de::Error>(self, v: u64) -> std::result::Result<TopLevel<'de>, E> {
-        Ok(TopLevel { rest: Json::Number(v as f64), objects: None })
+        Ok(Self::other(Entry::Number(v as f64)))
     }
     fn visit_f64<E: de::Error>(self, v: f64) -> std::result::Result<TopLevel<'de>, E> {
-        Ok(TopLevel { rest: Json::Number(v), objects: None })
+        Ok(Self::other(Entry::Number(v)))
     }
     fn visit_str<E: de::Error>(self, v: &str) -> std::result::Result<TopLevel<'de>, E> {
-        Ok(TopLevel { rest: Json::String(Cow::Owned(v.to_owned())), objects: None })
+        Ok(Self::other(Entry::String(Cow::Owned(v.to_owned()))))
     }
 }
 
@@ -145,9 +149,7 @@ impl<'de> DeserializeSeed<'de> for ObjectsSeed<'_> {
 
 impl ObjectsSeed<'_> {
     fn not_an_array(&self, got: &str) -> Result<Vec<Object>> {
-        let rest = Json::Null;
-        let root = Node::root(&rest, self.file);
-        Err(root.child(Step::Key("objects"), &rest).error(format!("must be an array, got {got}")))
+        Err(Node::root(&ABSENT, self.file).absent("objects").error(format!("must be an array, got {got}")))
     }
 }
 
@@ -159,21 +161,29 @@ impl<'de> Visitor<'de> for ObjectsSeed<'_> {
     }
 
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<Self::Value, A::Error> {
-        let rest = Json::Null;
-        let root = Node::root(&rest, self.file);
-        let list = root.child(Step::Key("objects"), &rest);
+        let root = Node::root(&ABSENT, self.file);
+        let list = root.absent("objects");
         let mut objects = Vec::new();
+        // One tape for every object, cleared in between: no allocation for
+        // the tree once it has the room of the largest object.
+        let mut tape = Tape::new();
         let mut index = 0;
-        while let Some(tree) = seq.next_element::<Json>()? {
-            match object(&list.child(Step::Index(index), &tree)) {
+        while seq.next_element_seed(Push(&mut tape))?.is_some() {
+            let node =
+                Node { tape: &tape, at: 0, step: Some(Step::Index(index)), parent: Some(&list), file: self.file };
+            match object(&node) {
                 Ok(o) => objects.push(o),
                 Err(e) => {
                     // Read, not skipped (`IgnoredAny` lets numbers such as
                     // 1e999 through): malformed JSON comes before an error.
-                    while seq.next_element::<Json>()?.is_some() {}
+                    tape.clear();
+                    while seq.next_element_seed(Push(&mut tape))?.is_some() {
+                        tape.clear();
+                    }
                     return Ok(Err(e));
                 }
             }
+            tape.clear();
             index += 1;
         }
         objects.shrink_to_fit();
@@ -181,7 +191,7 @@ impl<'de> Visitor<'de> for ObjectsSeed<'_> {
     }
 
     fn visit_map<A: MapAccess<'de>>(self, map: A) -> std::result::Result<Self::Value, A::Error> {
-        JsonVisitor.visit_map(map)?;
+        Push(&mut Tape::new()).visit_map(map)?;
         Ok(self.not_an_array("an object"))
     }
     fn visit_unit<E: de::Error>(self) -> std::result::Result<Self::Value, E> {
@@ -248,15 +258,16 @@ fn light(node: &Node) -> Result<PointLight> {
 }
 
 fn object(node: &Node) -> Result<Object> {
-    node.allow_only(&["kind", "position", "rotation", "reflection", "shininess", "color", "params"])?;
-    let kind_node = node.required("kind")?;
+    let [kind_node, position, rotation, reflection, shininess, color_node, params] =
+        node.only(&["kind", "position", "rotation", "reflection", "shininess", "color", "params"])?;
+    let kind_node = kind_node.ok_or_else(|| node.missing("kind"))?;
     let kind = kind_node.string()?;
     let shape = match kind {
-        "mandelbulb" => match node.get("params") {
+        "mandelbulb" => match params {
             Some(p) => mandelbulb(&p)?,
             None => Shape::Mandelbulb(Mandelbulb::default()),
         },
-        _ if KINDS.contains(&kind) => shape(kind, &node.required("params")?)?,
+        _ if KINDS.contains(&kind) => shape(kind, &params.ok_or_else(|| node.missing("params"))?)?,
         _ => {
             return Err(kind_node.error(format!(
                 "unknown kind {} (expected one of: {})",
@@ -266,7 +277,6 @@ fn object(node: &Node) -> Result<Object> {
         }
     };
 
-    let color_node = node.get("color");
     let color = match &color_node {
         Some(c) => c.vec3()?,
         None => DVec3::splat(0.8),
@@ -276,19 +286,20 @@ fn object(node: &Node) -> Result<Object> {
     {
         return Err(c.error(format!("each component must be in 0..=1 (linear RGB), got {}", show(color))));
     }
-    let reflection = node.optional_number("reflection", 0.0)?;
-    if !(0.0..=1.0).contains(&reflection) {
-        return Err(node.required("reflection")?.error(format!("must be in 0..=1, got {reflection}")));
+    let number_or = |n: &Option<Node>, default: f64| n.as_ref().map_or(Ok(default), Node::number);
+    let reflection_value = number_or(&reflection, 0.0)?;
+    if let Some(n) = reflection.filter(|_| !(0.0..=1.0).contains(&reflection_value)) {
+        return Err(n.error(format!("must be in 0..=1, got {reflection_value}")));
     }
-    let shininess = node.optional_number("shininess", 15.0)?;
-    if shininess < 0.0 {
-        return Err(node.required("shininess")?.error(format!("must be >= 0, got {shininess}")));
+    let shininess_value = number_or(&shininess, 15.0)?;
+    if let Some(n) = shininess.filter(|_| shininess_value < 0.0) {
+        return Err(n.error(format!("must be >= 0, got {shininess_value}")));
     }
     Ok(Object {
         shape,
-        position: node.required("position")?.vec3()?,
-        rotation: node.optional_vec3("rotation", DVec3::ZERO)?,
-        material: Material { color, reflection, shininess },
+        position: position.ok_or_else(|| node.missing("position"))?.vec3()?,
+        rotation: rotation.map_or(Ok(DVec3::ZERO), |n| n.vec3())?,
+        material: Material { color, reflection: reflection_value, shininess: shininess_value },
     })
 }
 
@@ -350,7 +361,7 @@ fn shape(kind: &str, p: &Node) -> Result<Shape> {
 /// `[r_bottom, r_top, half_height]` as in the course files, or the same as
 /// named fields.
 fn cone(p: &Node) -> Result<Shape> {
-    let (rb, rt, h) = if p.value.as_array().is_some() {
+    let (rb, rt, h) = if p.is_array() {
         let items = p.array()?;
         if items.len() != 3 {
             return Err(p.error(format!("must be [r_bottom, r_top, half_height], got {} numbers", items.len())));
@@ -391,9 +402,10 @@ fn mandelbulb(p: &Node) -> Result<Shape> {
 /// keys, checked as in a scene file) applied over it: what the Python API's
 /// `render(scene, epsilon=...)` uses. Errors name `source` and the key.
 pub fn settings_over(base: &Settings, value: &Value, source: &str) -> Result<Settings> {
-    let value = Json::from_value(value);
-    let node = Node::root(&value, source);
-    node.object()?;
+    let mut tape = Tape::new();
+    json::from_value(value, &mut tape);
+    let node = Node::root(&tape, source);
+    node.must_be_object()?;
     render_settings(&node, base.clone())
 }
 
@@ -511,15 +523,28 @@ enum Step<'a> {
 /// A value in the document and where it is: the step from its parent, and
 /// the parent (none at the top). The path is written out only for an error.
 struct Node<'a> {
-    value: &'a Json<'a>,
+    tape: &'a [Entry<'a>],
+    /// The value's index in `tape`.
+    at: usize,
     step: Option<Step<'a>>,
     parent: Option<&'a Node<'a>>,
     file: &'a str,
 }
 
+/// What a field that is not there reads as (in errors that name it).
+static ABSENT: [Entry<'static>; 1] = [Entry::Null];
+
 impl<'a> Node<'a> {
-    fn root(value: &'a Json<'a>, file: &'a str) -> Node<'a> {
-        Node { value, step: None, parent: None, file }
+    fn root(tape: &'a [Entry<'a>], file: &'a str) -> Node<'a> {
+        Node { tape, at: 0, step: None, parent: None, file }
+    }
+
+    fn value(&self) -> &'a Entry<'a> {
+        &self.tape[self.at]
+    }
+
+    fn type_name(&self) -> &'static str {
+        json::type_name(self.value())
     }
 
     /// `.key` for identifier keys and `["..."]` for any other key, so that a
@@ -545,63 +570,91 @@ impl<'a> Node<'a> {
         Error::invalid(self.file, &self.path(), message)
     }
 
-    fn child<'b>(&'b self, step: Step<'b>, value: &'b Json<'b>) -> Node<'b> {
-        Node { value, step: Some(step), parent: Some(self), file: self.file }
+    /// The value at `at` in this node's tape, reached by `step`.
+    fn child<'b>(&'b self, step: Step<'b>, at: usize) -> Node<'b> {
+        Node { tape: self.tape, at, step: Some(step), parent: Some(self), file: self.file }
+    }
+
+    /// A field that is not there, for an error that names it.
+    fn absent<'b>(&'b self, key: &'b str) -> Node<'b> {
+        Node { tape: &ABSENT, at: 0, step: Some(Step::Key(key)), parent: Some(self), file: self.file }
     }
 
     fn missing(&self, key: &str) -> Error {
-        self.child(Step::Key(key), &Json::Null).error("missing required field")
+        self.absent(key).error("missing required field")
     }
 
     fn unknown_field(&self, key: &str, known: &[&str]) -> Error {
-        self.child(Step::Key(key), &Json::Null).error(format!("unknown field (expected one of: {})", known.join(", ")))
+        self.absent(key).error(format!("unknown field (expected one of: {})", known.join(", ")))
     }
 
-    fn object(&self) -> Result<&'a [(Cow<'a, str>, Json<'a>)]> {
-        self.value.as_object().ok_or_else(|| self.error(format!("must be an object, got {}", self.value.type_name())))
+    fn is_object(&self) -> bool {
+        matches!(self.value(), Entry::Object { .. })
+    }
+
+    fn is_array(&self) -> bool {
+        matches!(self.value(), Entry::Array { .. })
+    }
+
+    fn must_be_object(&self) -> Result<()> {
+        if self.is_object() { Ok(()) } else { Err(self.error(format!("must be an object, got {}", self.type_name()))) }
     }
 
     fn get<'b>(&'b self, key: &'b str) -> Option<Node<'b>> {
-        let v = self.value.get(key)?;
-        Some(self.child(Step::Key(key), v))
+        let at = json::get(self.tape, self.at, key)?;
+        Some(self.child(Step::Key(key), at))
     }
 
     fn required<'b>(&'b self, key: &'b str) -> Result<Node<'b>> {
-        self.object()?;
+        self.must_be_object()?;
         self.get(key).ok_or_else(|| self.missing(key))
     }
 
     /// Rejects fields the format does not know: a typo should not silently
     /// fall back to a default.
     fn allow_only(&self, known: &[&str]) -> Result<()> {
-        for (key, _) in self.object()? {
-            if !known.contains(&key.as_ref()) {
+        self.must_be_object()?;
+        for (key, print, _) in json::fields(self.tape, self.at) {
+            if !known.iter().any(|k| json::same_key(key, print, k)) {
                 return Err(self.unknown_field(key, known));
             }
         }
         Ok(())
     }
 
+    /// The fields `known` of an object, in one pass: what `allow_only`
+    /// and then `get` of each would give (an unknown field is an error; a
+    /// key given twice counts by its last value).
+    fn only<'b, const N: usize>(&'b self, known: &[&'b str; N]) -> Result<[Option<Node<'b>>; N]> {
+        self.must_be_object()?;
+        let mut at = [None; N];
+        for (key, print, value) in json::fields(self.tape, self.at) {
+            match known.iter().position(|k| json::same_key(key, print, k)) {
+                Some(i) => at[i] = Some(value),
+                None => return Err(self.unknown_field(key, known)),
+            }
+        }
+        Ok(std::array::from_fn(|i| at[i].map(|value| self.child(Step::Key(known[i]), value))))
+    }
+
     fn array(&self) -> Result<Vec<Node<'_>>> {
-        let items = self
-            .value
-            .as_array()
-            .ok_or_else(|| self.error(format!("must be an array, got {}", self.value.type_name())))?;
-        Ok(items.iter().enumerate().map(|(i, v)| self.child(Step::Index(i), v)).collect())
+        if !self.is_array() {
+            return Err(self.error(format!("must be an array, got {}", self.type_name())));
+        }
+        Ok(json::items(self.tape, self.at).enumerate().map(|(i, at)| self.child(Step::Index(i), at)).collect())
     }
 
     fn string(&self) -> Result<&'a str> {
-        match self.value {
-            Json::String(s) => Ok(s),
-            other => Err(self.error(format!("must be a string, got {}", other.type_name()))),
+        match self.value() {
+            Entry::String(s) => Ok(s),
+            _ => Err(self.error(format!("must be a string, got {}", self.type_name()))),
         }
     }
 
     fn number(&self) -> Result<f64> {
-        let v = self
-            .value
-            .as_f64()
-            .ok_or_else(|| self.error(format!("must be a number, got {}", self.value.type_name())))?;
+        let Entry::Number(v) = *self.value() else {
+            return Err(self.error(format!("must be a number, got {}", self.type_name())));
+        };
         if !v.is_finite() {
             return Err(self.error(format!("must be finite, got {v}")));
         }
@@ -631,21 +684,22 @@ impl<'a> Node<'a> {
 
     /// `{"x":..,"y":..,"z":..}` or `[x, y, z]`.
     fn vec3(&self) -> Result<DVec3> {
-        if let Some(items) = self.value.as_array() {
+        if self.is_array() {
+            let items = self.array()?;
             if items.len() != 3 {
                 return Err(self.error(format!("must have 3 components, got {}", items.len())));
             }
-            let at = |i: usize| self.child(Step::Index(i), &items[i]).number();
-            return Ok(DVec3::new(at(0)?, at(1)?, at(2)?));
+            return Ok(DVec3::new(items[0].number()?, items[1].number()?, items[2].number()?));
         }
-        if self.value.as_object().is_none() {
+        if !self.is_object() {
             return Err(self.error(format!(
                 "must be a vector {{\"x\":..,\"y\":..,\"z\":..}} or [x, y, z], got {}",
-                self.value.type_name()
+                self.type_name()
             )));
         }
-        self.allow_only(&["x", "y", "z"])?;
-        Ok(DVec3::new(self.required("x")?.number()?, self.required("y")?.number()?, self.required("z")?.number()?))
+        let [x, y, z] = self.only(&["x", "y", "z"])?;
+        let component = |n: Option<Node>, key| n.ok_or_else(|| self.missing(key))?.number();
+        Ok(DVec3::new(component(x, "x")?, component(y, "y")?, component(z, "z")?))
     }
 
     fn positive_vec3(&self) -> Result<DVec3> {

@@ -55,10 +55,10 @@ impl Scene {
     /// Reads a scene file.
     #[staticmethod]
     fn load(path: PathBuf) -> PyResult<Scene> {
-        let scene = sphere::Scene::load(&path).map_err(to_py)?;
-        let bytes = std::fs::read(&path)
-            .map_err(|e| to_py(Error::Io { file: path.display().to_string(), message: e.to_string() }))?;
-        Ok(Scene { scene, source: path.display().to_string(), sha256: provenance::sha256_hex(&bytes) })
+        let source = path.display().to_string();
+        let text = sphere::Scene::read_text(&path).map_err(to_py)?;
+        let scene = sphere::Scene::from_json(&text, &source).map_err(to_py)?;
+        Ok(Scene { scene, source, sha256: provenance::sha256_hex(text.as_bytes()) })
     }
 
     /// Parses scene JSON; `source` names it in error messages.
