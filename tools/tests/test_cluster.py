@@ -161,3 +161,57 @@ def test_a_worker_without_the_binary_is_shipped_it(sphere_bin, tmp_path, monkeyp
     assert (cache / "bin" / spec[2] / "sphere").exists()
     keep = ("config", "flip", "psnr", "iou_min", "frac_gt1", "steps", "stalls")
     assert [{k: r[k] for k in keep} for r in got["shipped"]] == [{k: r[k] for k in keep} for r in serial]
+
+
+def test_a_cluster_from_dask_jobqueue_runs_a_sweep(sphere_bin, tmp_path, monkeypatch):
+    """The Slurm recipe of docs/cluster.md writes a job script that starts a worker of this checkout, and workers
+    that dask-jobqueue starts itself (its LocalCluster: the same job machinery, the job run by bash here instead
+    of sbatch) render a sweep given their scheduler's address, as the serial run does."""
+    import sys
+
+    import dask_jobqueue
+    from dask_jobqueue.local import LocalCluster as JobQueueLocal
+    from distributed import Client
+
+    root = TOOLS.parent
+    slurm = dask_jobqueue.SLURMCluster(
+        cores=1,
+        processes=1,
+        memory="4GB",
+        walltime="01:00:00",
+        job_script_prologue=[f"cd {root}", "export PYTHONPATH=tools"],
+        python="tools/.venv/bin/python",
+        scheduler_options={"host": "127.0.0.1", "dashboard_address": None},
+    )
+    try:
+        script = slurm.job_script()
+    finally:
+        slurm.close()
+    assert "#SBATCH -t 01:00:00" in script and f"cd {root}\nexport PYTHONPATH=tools\n" in script
+    assert "tools/.venv/bin/python -m distributed.cli.dask_worker tcp://127.0.0.1:" in script
+
+    monkeypatch.setenv("PYTHONPATH", str(TOOLS))  # what the prologue exports, for the jobs started here
+    jobs = JobQueueLocal(
+        cores=1, processes=1, memory="2GB", python=sys.executable, scheduler_options={"host": "127.0.0.1"}
+    )
+    try:
+        jobs.scale(jobs=2)
+        with Client(jobs) as client:
+            client.wait_for_workers(2, timeout=120)
+            renderer = ours.Binary(sphere_bin)
+            lines = []
+            rows = sweep.sweep(
+                ["sphere", "plane"],
+                **GRID,
+                reps=1,
+                log=lines.append,
+                renderer=renderer,
+                scheduler=jobs.scheduler_address,
+                parts=tmp_path / "j.parts.jsonl",
+            )
+            assert len(client.scheduler_info()["workers"]) == 2
+    finally:
+        jobs.close()
+    serial = sweep.sweep(["sphere", "plane"], **GRID, reps=1, log=lambda _: None, renderer=renderer)
+    assert _scores(rows) == _scores(serial) and len(rows) == 16
+    assert any(jobs.scheduler_address in line for line in lines), lines
