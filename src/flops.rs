@@ -153,6 +153,13 @@ macro_rules! counted {
                 add(TRANSCENDENTAL);
                 Counted(self.0.ln())
             }
+            /// Bit operations and the exponent's subtraction.
+            #[inline(always)]
+            fn split_exponent(self) -> (Self, Self) {
+                add(2);
+                let (m, e) = self.0.split_exponent();
+                (Counted(m), Counted(e))
+            }
             #[inline(always)]
             fn lt(self, o: Self) -> bool {
                 add(1);

@@ -78,7 +78,13 @@ pub trait Real:
     /// Four-quadrant arctangent of `self / x`.
     fn atan2(self, x: Self) -> Self;
     fn powf(self, e: Self) -> Self;
+    /// libm's natural logarithm; the engines take [`ln`], which is the same
+    /// to within an ulp and runs on vector lanes.
     fn ln(self) -> Self;
+    /// `(m, e)` with `self = m · 2^e`, m in [1, 2) and e a whole number,
+    /// for a positive, finite, normal `self` (other inputs give meaningless
+    /// parts): what [`ln`] reduces its argument with.
+    fn split_exponent(self) -> (Self, Self);
 
     fn lt(self, other: Self) -> Self::Mask;
     fn le(self, other: Self) -> Self::Mask;
@@ -127,12 +133,25 @@ impl Constant {
 /// The primitive float types, as a [`Constant`] gives itself to them.
 pub trait Native: Copy {
     fn from_constant(c: Constant) -> Self;
+    /// See [`Real::split_exponent`]: bit operations and a subtraction, with
+    /// no integer-to-float conversion (which AVX2 lacks for 64-bit lanes),
+    /// so that lanes of them vectorize.
+    fn split_exponent(self) -> (Self, Self);
 }
 
 impl Native for f64 {
     #[inline(always)]
     fn from_constant(c: Constant) -> Self {
         c.wide
+    }
+    #[inline(always)]
+    fn split_exponent(self) -> (f64, f64) {
+        const MANTISSA: u64 = (1 << 52) - 1;
+        let bits = self.to_bits();
+        let m = f64::from_bits((bits & MANTISSA) | 1023 << 52);
+        // The biased exponent as the low bits of 2^52's mantissa: exactly 2^52 + field.
+        let field = f64::from_bits(((bits >> 52) & 0x7ff) | 0x4330 << 48) - 4503599627370496.0;
+        (m, field - 1023.0)
     }
 }
 
@@ -141,6 +160,63 @@ impl Native for f32 {
     fn from_constant(c: Constant) -> Self {
         c.narrow
     }
+    #[inline(always)]
+    fn split_exponent(self) -> (f32, f32) {
+        const MANTISSA: u32 = (1 << 23) - 1;
+        let bits = self.to_bits();
+        let m = f32::from_bits((bits & MANTISSA) | 127 << 23);
+        let field = f32::from_bits(((bits >> 23) & 0xff) | 0x4b00 << 16) - 8388608.0;
+        (m, field - 127.0)
+    }
+}
+
+/// ln 2 in two parts, the high one with 11 trailing zero bits so that
+/// `e · LN2_HI` is exact for every binary exponent `e` of an f64 (fdlibm's
+/// split).
+const LN2_HI: f64 = 0.693_147_180_369_123_8;
+const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+
+/// The natural logarithm by a polynomial, in the type's own arithmetic,
+/// where every lane is positive, finite and normal; else [`Real::ln`]
+/// (libm, which SIMD lanes call one lane at a time).
+///
+/// x = m · 2^e with m = 1 + f in [√½, √2), and ln m = 2·atanh(s) with
+/// s = f/(2 + f), |s| ≤ 0.1716: ln m = f − (f²/2 − s·(f²/2 + R)) with
+/// R = 2z/3 + 2z²/5 + 2z³/7 + … and z = s² ≤ 0.0295 (fdlibm's arrangement:
+/// f is exact and the rest a small correction to it), summed to z⁹ in f64
+/// and to z⁴ in f32, where the next term is below a quarter of the unit
+/// roundoff (z¹⁰/21 < 2.3e-17, z⁵/11 < 2.1e-9). Within 1 ulp of libm's `ln`
+/// over the whole range (`real::tests::ln_agrees_with_libm` measures it).
+/// Written once for every number type, so every engine takes the same
+/// logarithm to the bit.
+#[inline(always)]
+pub fn ln<R: Real>(x: R) -> R {
+    let min_normal = if R::UNIT_ROUNDOFF < 1e-10 { f64::MIN_POSITIVE } else { f32::MIN_POSITIVE as f64 };
+    let usable = x.ge(R::of(min_normal)) & x.lt(R::of(f64::INFINITY));
+    if !usable.all() {
+        return x.ln();
+    }
+    let one = R::of(1.0);
+    let (m, e) = x.split_exponent();
+    // [1, 2) to [√½, √2), so that |s| stays small on both sides of 1.
+    let high = m.gt(R::of(std::f64::consts::SQRT_2));
+    let m = R::select(high, m * R::of(0.5), m);
+    let e = R::select(high, e + one, e);
+    let f = m - one;
+    let s = f / (f + R::of(2.0));
+    let z = s * s;
+    let terms: &[f64] = if R::UNIT_ROUNDOFF < 1e-10 {
+        &[2.0 / 3.0, 2.0 / 5.0, 2.0 / 7.0, 2.0 / 9.0, 2.0 / 11.0, 2.0 / 13.0, 2.0 / 15.0, 2.0 / 17.0, 2.0 / 19.0]
+    } else {
+        &[2.0 / 3.0, 2.0 / 5.0, 2.0 / 7.0, 2.0 / 9.0]
+    };
+    let mut q = R::of(terms[terms.len() - 1]);
+    for &t in terms[..terms.len() - 1].iter().rev() {
+        q = q * z + R::of(t);
+    }
+    let r = z * q;
+    let half_f2 = R::of(0.5) * f * f;
+    e * R::of(LN2_HI) - ((half_f2 - (s * (half_f2 + r) + e * R::of(LN2_LO))) - f)
 }
 
 /// Exponents below this are raised by squaring in [`power`].
@@ -341,6 +417,10 @@ macro_rules! impl_real_for_float {
                 <$t>::ln(self)
             }
             #[inline(always)]
+            fn split_exponent(self) -> (Self, Self) {
+                <$t as Native>::split_exponent(self)
+            }
+            #[inline(always)]
             fn lt(self, other: Self) -> bool {
                 self < other
             }
@@ -386,6 +466,74 @@ mod tests {
 
     fn generic_abs_diff<R: Real>(a: R, b: R) -> R {
         R::select(a.gt(b), a - b, b - a)
+    }
+
+    /// How many floats lie between `a` and `b` (both positive, finite, or both negative).
+    fn ulps_f64(a: f64, b: f64) -> u64 {
+        (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs()
+    }
+
+    fn ulps_f32(a: f32, b: f32) -> u64 {
+        (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs()
+    }
+
+    /// Numbers spread over every binade of the type (`exponents`), and
+    /// densely around 1, where ln is smallest and its relative error largest.
+    fn ln_arguments(exponents: std::ops::Range<i32>) -> Vec<f64> {
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut xs = Vec::new();
+        for e in exponents {
+            for _ in 0..200 {
+                xs.push((1.0 + next()) * 2f64.powi(e));
+            }
+        }
+        for _ in 0..100_000 {
+            xs.push(0.5 + 1.5 * next());
+        }
+        xs.extend([1.0, 2.0, 0.5, std::f64::consts::SQRT_2, std::f64::consts::E, 1.0 + 1e-9, 1.0 - 1e-9]);
+        xs
+    }
+
+    #[test]
+    fn ln_agrees_with_libm() {
+        // f64 against libm's ln; f32 against the f64 logarithm rounded to f32
+        // (the correctly rounded f32 result in all but ties).
+        let worst64 =
+            ln_arguments(-1021..1023).into_iter().map(|x| (ulps_f64(ln(x), x.ln()), x)).max_by_key(|w| w.0).unwrap();
+        assert!(worst64.0 <= 1, "f64: {} ulps at {}", worst64.0, worst64.1);
+        let worst32 = ln_arguments(-125..127)
+            .into_iter()
+            .map(|x| x as f32)
+            .map(|x| (ulps_f32(ln(x), (x as f64).ln() as f32), x))
+            .max_by_key(|w| w.0)
+            .unwrap();
+        assert!(worst32.0 <= 1, "f32: {} ulps at {}", worst32.0, worst32.1);
+        // Outside the polynomial's range: libm's answers.
+        for x in [0.0, -1.0, f64::INFINITY, f64::NAN, 1e-310] {
+            assert_eq!(ln(x).to_bits(), x.ln().to_bits(), "{x}");
+        }
+        assert_eq!(ln(1e-40f32).to_bits(), 1e-40f32.ln().to_bits());
+        // The exact cases.
+        assert_eq!((ln(1.0), ln(1.0f32)), (0.0, 0.0));
+        assert_eq!(ln(2.0), std::f64::consts::LN_2);
+    }
+
+    #[test]
+    fn split_exponent_takes_numbers_apart() {
+        for (x, m, e) in [(1.0, 1.0, 0.0), (3.0, 1.5, 1.0), (0.375, 1.5, -2.0), (1e-30, 1.2676506002282295, -100.0)] {
+            assert_eq!(Real::split_exponent(x), (m, e), "{x}");
+            assert_eq!(Real::split_exponent(x as f32), ((x as f32 / 2f32.powi(e as i32)), e as f32), "{x} as f32");
+        }
+        assert_eq!(Real::split_exponent(f64::MIN_POSITIVE), (1.0, -1022.0));
+        assert_eq!(Real::split_exponent(f32::MIN_POSITIVE), (1.0, -126.0));
+        assert_eq!(Real::split_exponent(f64::MAX), (2.0 - f64::EPSILON, 1023.0));
+        assert_eq!(Real::split_exponent(f32::MAX), (2.0 - f32::EPSILON, 127.0));
     }
 
     #[test]

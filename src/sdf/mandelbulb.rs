@@ -1,5 +1,5 @@
 use super::Sdf;
-use crate::real::{Mask, Real, power};
+use crate::real::{Mask, Real, ln, power};
 use crate::vector::Vec3;
 
 /// The Mandelbulb fractal at unit scale (it fits in a ball of radius
@@ -31,8 +31,16 @@ impl Mandelbulb {
     /// R = 2^(1/(n−1)), a point c with |c| > R has |z₂| ≥ |c|ⁿ − |c| =
     /// |c|(|c|ⁿ⁻¹ − 1) > |c|, and by induction its orbit grows without
     /// bound, so it is not in the set.
+    ///
+    /// Looked up for whole powers: the estimate needs it at every
+    /// evaluation, where a `powf` each was 4% of a Mandelbulb render.
     pub fn bound_radius(&self) -> f64 {
-        2f64.powf(1.0 / (self.power - 1.0))
+        static WHOLE: std::sync::LazyLock<[f64; 65]> =
+            std::sync::LazyLock::new(|| std::array::from_fn(|k| 2f64.powf(1.0 / (k as f64 - 1.0))));
+        match self.whole_power() {
+            Some(k) => WHOLE[k as usize],
+            None => 2f64.powf(1.0 / (self.power - 1.0)),
+        }
     }
 
     /// The power as a whole number, when it is one (8 by default, and in
@@ -63,6 +71,23 @@ fn unit_power<R: Real>(c: R, s: R, k: u32) -> (R, R) {
         if k & 1 == 1 {
             result = mul(result, base);
         }
+        k >>= 1;
+    }
+    result
+}
+
+/// xᵏ by squaring, bit by bit from the lowest, as [`power`] does lane by
+/// lane: the same products in the same order, so the same result.
+#[inline(always)]
+fn whole_power_of<R: Real>(x: R, k: u32) -> R {
+    let mut result = R::of(1.0);
+    let mut base = x;
+    let mut k = k;
+    while k > 0 {
+        if k & 1 == 1 {
+            result *= base;
+        }
+        base = base * base;
         k >>= 1;
     }
     result
@@ -120,7 +145,12 @@ impl Mandelbulb {
                     ((theta.cos(), theta.sin()), (phi.cos(), phi.sin()))
                 }
             };
-            let r_pow = power(r, n - one);
+            let r_pow = match whole {
+                // The same products as `power` makes for lanes of one whole exponent, without
+                // its per-bit floor, compares and selects.
+                Some(k) => whole_power_of(r, k - 1),
+                None => power(r, n - one),
+            };
             let new_dr = n * r_pow * dr + one;
             let zr = r_pow * r;
             let new_z = Vec3::new(sin_nt * cos_np, cos_nt, sin_nt * sin_np) * zr + p;
@@ -130,7 +160,7 @@ impl Mandelbulb {
             active = active & r.le(bailout);
         }
         let r = r.max(R::of(1e-30));
-        let estimate = R::of(0.5) * r.ln() * r / dr;
+        let estimate = R::of(0.5) * ln(r) * r / dr;
         let to_bound = p.length() - R::of(self.bound_radius());
         R::select(to_bound.gt(R::of(Self::BOUND_MARGIN)), to_bound, estimate)
     }
@@ -140,6 +170,26 @@ impl Mandelbulb {
 mod tests {
     use super::*;
     use crate::sdf::test_support::*;
+
+    #[test]
+    fn whole_powers_are_the_products_power_makes() {
+        for k in [0, 1, 2, 7, 8, 31] {
+            for x in [0.0f64, 1e-3, 0.7, 1.0, 1.3, 2.0] {
+                assert_eq!(whole_power_of(x, k).to_bits(), power(x, k as f64).to_bits(), "{x}^{k}");
+                assert_eq!(whole_power_of(x as f32, k).to_bits(), power(x as f32, k as f32).to_bits(), "{x}^{k} f32");
+            }
+        }
+    }
+
+    #[test]
+    fn the_bound_radius_is_the_formulas() {
+        for k in 2..=32 {
+            let m = Mandelbulb { power: k as f64, ..Mandelbulb::default() };
+            assert_eq!(m.bound_radius(), 2f64.powf(1.0 / (k as f64 - 1.0)), "power {k}");
+        }
+        let m = Mandelbulb { power: 7.5, ..Mandelbulb::default() };
+        assert_eq!(m.bound_radius(), 2f64.powf(1.0 / 6.5));
+    }
 
     #[test]
     fn outside_inside_and_far() {

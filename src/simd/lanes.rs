@@ -199,6 +199,12 @@ macro_rules! lanes_impl {
                 self.map(<$t>::ln)
             }
             #[inline(always)]
+            fn split_exponent(self) -> (Self, Self) {
+                flop(N, 2);
+                let parts: [($t, $t); N] = std::array::from_fn(|i| <$t as Native>::split_exponent(self.0[i]));
+                (Lanes(parts.map(|p| p.0)), Lanes(parts.map(|p| p.1)))
+            }
+            #[inline(always)]
             fn lt(self, o: Self) -> Self::Mask {
                 flop(N, 1);
                 LaneMask(std::array::from_fn(|i| -((self.0[i] < o.0[i]) as $m)))
@@ -338,6 +344,21 @@ mod tests {
             assert_eq!(dc.0[i], cone.distance(q));
             assert_eq!(dq.0[i], octa.distance(q));
         }
+    }
+
+    #[test]
+    fn lanes_take_the_logarithm_scalars_take() {
+        let xs: [f64; 8] = [1e-30, 0.3, 1.0, 1.5, 2.0, 7.25, 1e10, 3e300];
+        let wide = crate::real::ln(Lanes::<f64, 8>::from_fn(|i| xs[i]));
+        let narrow = crate::real::ln(Lanes::<f32, 8>::from_fn(|i| xs[i].min(1e30)));
+        for (i, x) in xs.into_iter().enumerate() {
+            assert_eq!(wide.0[i].to_bits(), crate::real::ln(x).to_bits(), "{x}");
+            assert_eq!(narrow.0[i].to_bits(), crate::real::ln(x.min(1e30) as f32).to_bits(), "{x}");
+        }
+        // One lane outside the polynomial's range sends the packet to libm, lane by lane.
+        let mixed = crate::real::ln(Lanes::<f64, 4>([0.0, 1.0, 2.0, 4.0]));
+        assert_eq!(mixed.0[0], f64::NEG_INFINITY);
+        assert_eq!(mixed.0[3], 4f64.ln());
     }
 
     #[test]
