@@ -303,61 +303,9 @@ mod tests {
     }
 
     #[test]
-    fn fingerprints_tell_the_formats_keys_apart() {
-        let keys = [
-            "camera",
-            "pointlight",
-            "pointlights",
-            "objects",
-            "render",
-            "fov",
-            "position",
-            "rotation",
-            "emission",
-            "kind",
-            "reflection",
-            "shininess",
-            "color",
-            "params",
-            "x",
-            "y",
-            "z",
-            "radius",
-            "normal",
-            "displacement",
-            "extents",
-            "r1",
-            "r2",
-            "s",
-            "thickness",
-            "r_bottom",
-            "r_top",
-            "half_height",
-            "power",
-            "iterations",
-            "bailout",
-            "width",
-            "height",
-            "spp",
-            "max_depth",
-            "shadows",
-            "soft_k",
-            "falloff",
-            "ambient",
-            "specular",
-            "background",
-            "exposure",
-            "epsilon",
-            "max_distance",
-            "max_steps",
-            "rotation_convention",
-        ];
-        for (i, a) in keys.iter().enumerate() {
-            for b in &keys[i + 1..] {
-                assert_ne!(fingerprint(a), fingerprint(b), "{a} and {b}");
-            }
-        }
-        // A collision costs only a string comparison: the lookup still finds the right key.
+    fn keys_whose_fingerprints_collide_are_still_told_apart() {
+        // The format's keys do not collide (parse.rs tests that); others may,
+        // at the cost of a string comparison.
         let tape = tape(r#"{"axbc": 1, "aybc": 2}"#);
         assert_eq!(fingerprint("axbc"), fingerprint("aybc"));
         assert_eq!(tape[get(&tape, 0, "aybc").unwrap()], Entry::Number(2.0));

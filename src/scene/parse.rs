@@ -22,6 +22,58 @@ use serde_json::Value;
 use std::borrow::Cow;
 use std::fmt::Write;
 
+/// The keys the format knows, by where they may appear (each list is what
+/// `allow_only` or `only` takes there).
+mod keys {
+    pub(super) const TOP: [&str; 5] = ["camera", "pointlight", "pointlights", "objects", "render"];
+    pub(super) const CAMERA: [&str; 3] = ["fov", "position", "rotation"];
+    pub(super) const LIGHT: [&str; 2] = ["position", "emission"];
+    pub(super) const OBJECT: [&str; 7] = ["kind", "position", "rotation", "reflection", "shininess", "color", "params"];
+    pub(super) const VECTOR: [&str; 3] = ["x", "y", "z"];
+    pub(super) const SPHERE: [&str; 1] = ["radius"];
+    pub(super) const PLANE: [&str; 2] = ["normal", "displacement"];
+    pub(super) const BOX: [&str; 1] = ["extents"];
+    pub(super) const TORUS: [&str; 2] = ["r1", "r2"];
+    pub(super) const CONE: [&str; 3] = ["r_bottom", "r_top", "half_height"];
+    pub(super) const OCTAHEDRON: [&str; 1] = ["s"];
+    pub(super) const BOXFRAME: [&str; 2] = ["extents", "thickness"];
+    pub(super) const MANDELBULB: [&str; 3] = ["power", "iterations", "bailout"];
+    pub(super) const RENDER: [&str; 15] = [
+        "width",
+        "height",
+        "spp",
+        "max_depth",
+        "shadows",
+        "soft_k",
+        "falloff",
+        "ambient",
+        "specular",
+        "background",
+        "exposure",
+        "epsilon",
+        "max_distance",
+        "max_steps",
+        "rotation_convention",
+    ];
+    #[cfg(test)]
+    pub(super) const EVERY: [&[&str]; 14] = [
+        &TOP,
+        &CAMERA,
+        &LIGHT,
+        &OBJECT,
+        &VECTOR,
+        &SPHERE,
+        &PLANE,
+        &BOX,
+        &TORUS,
+        &CONE,
+        &OCTAHEDRON,
+        &BOXFRAME,
+        &MANDELBULB,
+        &RENDER,
+    ];
+}
+
 pub(super) fn parse_scene(text: &str, file: &str) -> Result<Scene> {
     let json_error = |e: serde_json::Error| Error::Json {
         file: file.to_string(),
@@ -35,7 +87,7 @@ pub(super) fn parse_scene(text: &str, file: &str) -> Result<Scene> {
     // Checked in the order of the old whole-tree walk: the unknown fields,
     // the camera, the lights, the objects, the render block.
     let root = Node::root(&top.rest, file);
-    root.allow_only(&["camera", "pointlight", "pointlights", "objects", "render"])?;
+    root.allow_only(&keys::TOP)?;
     let camera = camera(&root.required("camera")?)?;
     let lights = lights(&root)?;
     let objects = match top.objects {
@@ -223,7 +275,7 @@ fn strip_position(message: &str) -> String {
 }
 
 fn camera(node: &Node) -> Result<CameraSpec> {
-    node.allow_only(&["fov", "position", "rotation"])?;
+    node.allow_only(&keys::CAMERA)?;
     let fov_node = node.required("fov")?;
     let fov = fov_node.number()?;
     if !(fov > 0.0 && fov < 180.0) {
@@ -248,7 +300,7 @@ fn lights(root: &Node) -> Result<Vec<PointLight>> {
 }
 
 fn light(node: &Node) -> Result<PointLight> {
-    node.allow_only(&["position", "emission"])?;
+    node.allow_only(&keys::LIGHT)?;
     let emission_node = node.required("emission")?;
     let emission = emission_node.vec3()?;
     if emission.min_element() < 0.0 {
@@ -258,8 +310,7 @@ fn light(node: &Node) -> Result<PointLight> {
 }
 
 fn object(node: &Node) -> Result<Object> {
-    let [kind_node, position, rotation, reflection, shininess, color_node, params] =
-        node.only(&["kind", "position", "rotation", "reflection", "shininess", "color", "params"])?;
+    let [kind_node, position, rotation, reflection, shininess, color_node, params] = node.only(&keys::OBJECT)?;
     let kind_node = kind_node.ok_or_else(|| node.missing("kind"))?;
     let kind = kind_node.string()?;
     let shape = match kind {
@@ -306,11 +357,11 @@ fn object(node: &Node) -> Result<Object> {
 fn shape(kind: &str, p: &Node) -> Result<Shape> {
     Ok(match kind {
         "sphere" => {
-            p.allow_only(&["radius"])?;
+            p.allow_only(&keys::SPHERE)?;
             Shape::Sphere(Sphere { radius: p.required("radius")?.positive()? })
         }
         "plane" => {
-            p.allow_only(&["normal", "displacement"])?;
+            p.allow_only(&keys::PLANE)?;
             let normal_node = p.required("normal")?;
             let normal = normal_node.vec3()?;
             let length = normal.length();
@@ -324,11 +375,11 @@ fn shape(kind: &str, p: &Node) -> Result<Shape> {
             Shape::Plane(Plane { normal, displacement })
         }
         "box" => {
-            p.allow_only(&["extents"])?;
+            p.allow_only(&keys::BOX)?;
             Shape::Box(Cuboid { half_extents: p.required("extents")?.positive_vec3()? })
         }
         "torus" => {
-            p.allow_only(&["r1", "r2"])?;
+            p.allow_only(&keys::TORUS)?;
             Shape::Torus(Torus {
                 ring_radius: p.required("r1")?.positive()?,
                 tube_radius: p.required("r2")?.positive()?,
@@ -336,11 +387,11 @@ fn shape(kind: &str, p: &Node) -> Result<Shape> {
         }
         "cone" => cone(p)?,
         "octahedron" => {
-            p.allow_only(&["s"])?;
+            p.allow_only(&keys::OCTAHEDRON)?;
             Shape::Octahedron(Octahedron { size: p.required("s")?.positive()? })
         }
         "boxframe" => {
-            p.allow_only(&["extents", "thickness"])?;
+            p.allow_only(&keys::BOXFRAME)?;
             let half_extents = p.required("extents")?.positive_vec3()?;
             let thickness_node = p.required("thickness")?;
             let thickness = thickness_node.positive()?;
@@ -368,7 +419,7 @@ fn cone(p: &Node) -> Result<Shape> {
         }
         (items[0].non_negative()?, items[1].non_negative()?, items[2].positive()?)
     } else {
-        p.allow_only(&["r_bottom", "r_top", "half_height"])?;
+        p.allow_only(&keys::CONE)?;
         (
             p.required("r_bottom")?.non_negative()?,
             p.required("r_top")?.non_negative()?,
@@ -382,7 +433,7 @@ fn cone(p: &Node) -> Result<Shape> {
 }
 
 fn mandelbulb(p: &Node) -> Result<Shape> {
-    p.allow_only(&["power", "iterations", "bailout"])?;
+    p.allow_only(&keys::MANDELBULB)?;
     let power = p.optional_number("power", Mandelbulb::DEFAULT_POWER)?;
     if !(2.0..=32.0).contains(&power) {
         return Err(p.required("power")?.error(format!("must be in 2..=32, got {power}")));
@@ -410,23 +461,7 @@ pub fn settings_over(base: &Settings, value: &Value, source: &str) -> Result<Set
 }
 
 fn render_settings(node: &Node, base: Settings) -> Result<Settings> {
-    node.allow_only(&[
-        "width",
-        "height",
-        "spp",
-        "max_depth",
-        "shadows",
-        "soft_k",
-        "falloff",
-        "ambient",
-        "specular",
-        "background",
-        "exposure",
-        "epsilon",
-        "max_distance",
-        "max_steps",
-        "rotation_convention",
-    ])?;
+    node.allow_only(&keys::RENDER)?;
     let mut s = base;
     let int = |key: &str, lo: u64, hi: u64, default: u32| -> Result<u32> {
         Ok(match node.get(key) {
@@ -697,7 +732,7 @@ impl<'a> Node<'a> {
                 self.type_name()
             )));
         }
-        let [x, y, z] = self.only(&["x", "y", "z"])?;
+        let [x, y, z] = self.only(&keys::VECTOR)?;
         let component = |n: Option<Node>, key| n.ok_or_else(|| self.missing(key))?.number();
         Ok(DVec3::new(component(x, "x")?, component(y, "y")?, component(z, "z")?))
     }
@@ -752,4 +787,22 @@ fn quote(s: &str) -> String {
     }
     out.push('"');
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fingerprints_tell_the_formats_keys_apart() {
+        let mut every: Vec<&str> = keys::EVERY.iter().flat_map(|list| list.iter().copied()).collect();
+        every.sort_unstable();
+        every.dedup();
+        assert!(every.len() > 40, "{} keys", every.len());
+        for (i, a) in every.iter().enumerate() {
+            for b in &every[i + 1..] {
+                assert_ne!(json::fingerprint(a), json::fingerprint(b), "{a} and {b}");
+            }
+        }
+    }
 }
