@@ -28,6 +28,7 @@
 //! | `regression_f32_normals_inside_a_plane` | found by `tests/properties.rs`: camera inside a plane's half-space, f32 normals where the SDF is far from 0 |
 //! | `regression_f32_edge_on_light_and_a_shadow_ray_at_the_step_limit` | the worst f32 case of the property tests: a light edge-on to a face |
 //! | `bowl_of_40_planes_and_8_walls_seen_in_a_mirror` | 48 planes, more than packets test one by one: candidates come through the plane tree (`src/planes.rs`); a bowl of 40 nearly level facets, 8 nearly parallel walls behind the camera seen only in a mirror sphere |
+//! | `ray_in_the_f32_hit_shell_of_a_sphere_at_1e5` | one pixel whose ray passes 0.006 from a sphere 1e5 away: inside f32's floored hit shell (0.012 there), outside f64's; the culling slack must cover the shell |
 //! | (generated, [`ten_thousand_generated_objects`]) | 10,000 objects from `sphere generate --objects 10000 --seed 1`, 32x18 |
 //!
 //! What every render must do (`check`): finish; no rgb or normal value NaN
@@ -50,9 +51,10 @@
 //! Also, per scene: every engine's f64 image against the baseline's, with
 //! the tolerance of `tests/agreement.rs` (99.9% of values within 1/255; the
 //! simd engine with exact culling, which takes the baseline's steps, and
-//! with its default bounded culling at the measured `BOUNDED_WITHIN_1`),
-//! and the simd engine without culling against exact culling, bit for bit,
-//! in both precisions. Every render above but these uses the defaults.
+//! with its default bounded culling at the measured `BOUNDED_WITHIN_1`);
+//! the simd engine's bounded culling in f32 against the baseline's f32
+//! image at the same bound; and the simd engine without culling against
+//! exact culling, bit for bit, in both precisions. Every render above but these uses the defaults.
 //!
 //! Run `cargo test --release --test stress -- --nocapture` for the figures.
 
@@ -74,6 +76,7 @@ fn stress(name: &str, scene: &Scene, engines: &[&dyn Engine], f32_within_1: f64)
     let s = &scene.settings;
     let mut failures = Vec::new();
     let mut f64_images = Vec::new();
+    let mut f32_images = Vec::new();
     for e in engines {
         let mut images = Vec::new();
         for precision in [Precision::F64, Precision::F32] {
@@ -107,7 +110,8 @@ fn stress(name: &str, scene: &Scene, engines: &[&dyn Engine], f32_within_1: f64)
         if share < f32_within_1 {
             failures.push(format!("{name} {}: f32 within 1/255 of f64 {share:.4} < {f32_within_1}", e.name()));
         }
-        f64_images.push((e.name(), images.swap_remove(0)));
+        f32_images.push((e.name(), images.pop().expect("the f32 render")));
+        f64_images.push((e.name(), images.pop().expect("the f64 render")));
     }
     // The engines' f64 images against the first engine's (baseline), with
     // the tolerance of `tests/agreement.rs`; the simd engine with exact
@@ -132,12 +136,19 @@ fn stress(name: &str, scene: &Scene, engines: &[&dyn Engine], f32_within_1: f64)
             failures.push(format!("{name} {label}: f64 within 1/255 of {first} {share:.4} < {F64_WITHIN_1}"));
         }
     }
-    if let Some((_, bounded)) = f64_images.iter().find(|(e, _)| *e == "simd") {
+    // Bounded culling in both precisions: against the first engine's image
+    // in the same precision (in f32 that is where the culling slack must
+    // cover the hit shell's floor, which grows with t).
+    for (images, precision) in [(&f64_images, "f64"), (&f32_images, "f32")] {
+        let Some((_, bounded)) = images.iter().find(|(e, _)| *e == "simd") else { continue };
         assert_eq!(Culling::DEFAULT, Culling::Bounded, "the simd image above is the default's");
+        let (first, reference) = &images[0];
         let share = within(reference, bounded, s.exposure, 1);
-        println!("{name} simd (bounded culling) f64 vs {first} f64: within 1/255 {share:.4}");
+        println!("{name} simd (bounded culling) {precision} vs {first} {precision}: within 1/255 {share:.4}");
         if share < BOUNDED_WITHIN_1 {
-            failures.push(format!("{name} simd bounded: f64 within 1/255 of {first} {share:.4} < {BOUNDED_WITHIN_1}"));
+            failures.push(format!(
+                "{name} simd bounded: {precision} within 1/255 of {first} {share:.4} < {BOUNDED_WITHIN_1}"
+            ));
         }
     }
     // The simd engine without culling: the image of exact culling, to the bit.
@@ -251,6 +262,12 @@ stress! {
     // group skipped) they fell to 0.47 and 0.42, and culling off changed
     // 2,042 of the 2,304 pixels
     bowl_of_planes: "bowl_of_40_planes_and_8_walls_seen_in_a_mirror.json", 0.98;
+    // The centre ray passes 0.006 from the sphere at t = 1e5: a miss in f64
+    // (epsilon 1e-4), a hit in f32 (the floored epsilon there is 2u·t =
+    // 0.012). The culling slack must cover that shell: its epsilon part
+    // alone (0.0014) culls the sphere and bounded culling misses it (the
+    // f32 check of bounded culling above). No same-object pixel.
+    f32_hit_shell_at_1e5: "ray_in_the_f32_hit_shell_of_a_sphere_at_1e5.json", 0.98;
 }
 
 /// Every file in `tests/stress/` has its test above, and every test its file.

@@ -370,7 +370,12 @@ fn exact_reach(scene: &Scene) -> f64 {
 /// Slack added to every bound so that rounding in the bound test (in the
 /// packet's precision) never culls an object a ray reaches: a few hit
 /// epsilons (rays start 10 of them off a surface) plus 1e-4 of the scene's
-/// extent, far above f32 rounding of coordinates that large.
+/// extent. The extent part covers f32's hit shell, whose epsilon floor
+/// grows as 2u·t (1.2e-7 of the distance: a ray passing that close to an
+/// object far away hits it) and the rounding of coordinates that large:
+/// about 800 times the shell at the scene's extent. Without it bounded
+/// culling misses what culling off hits (the stress scene
+/// `ray_in_the_f32_hit_shell_of_a_sphere_at_1e5`, docs/mutants.md).
 fn cull_margin(scene: &Scene, settings: &Settings, camera: DVec3) -> f64 {
     let mut extent = camera.length() + settings.max_distance;
     for o in &scene.objects {
