@@ -160,6 +160,12 @@ macro_rules! counted {
                 let (m, e) = self.0.split_exponent();
                 (Counted(m), Counted(e))
             }
+            /// Bit operations and a subtraction on the exponent.
+            #[inline(always)]
+            fn root_scale(self) -> Self {
+                add(1);
+                Counted(self.0.root_scale())
+            }
             #[inline(always)]
             fn lt(self, o: Self) -> bool {
                 add(1);

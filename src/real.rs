@@ -85,6 +85,12 @@ pub trait Real:
     /// for a positive, finite, normal `self` (other inputs give meaningless
     /// parts): what [`ln`] reduces its argument with.
     fn split_exponent(self) -> (Self, Self);
+    /// A power of two s with `self · s²` in [1, 4) for a positive, finite,
+    /// normal `self` (2^-⌊e/2⌋ for `self` = m · 2^e): a factor that brings
+    /// `self`'s square root near 1, found without a square root, and exact to
+    /// multiply by. For 0 and subnormals it is the largest such factor of
+    /// the normal range's bottom (`self · s²` then falls below 1).
+    fn root_scale(self) -> Self;
 
     fn lt(self, other: Self) -> Self::Mask;
     fn le(self, other: Self) -> Self::Mask;
@@ -137,6 +143,9 @@ pub trait Native: Copy {
     /// no integer-to-float conversion (which AVX2 lacks for 64-bit lanes),
     /// so that lanes of them vectorize.
     fn split_exponent(self) -> (Self, Self);
+    /// See [`Real::root_scale`]: an integer shift and subtraction on the
+    /// exponent's bits.
+    fn root_scale(self) -> Self;
 }
 
 impl Native for f64 {
@@ -153,6 +162,14 @@ impl Native for f64 {
         let field = f64::from_bits(((bits >> 52) & 0x7ff) | 0x4330 << 48) - 4503599627370496.0;
         (m, field - 1023.0)
     }
+    #[inline(always)]
+    fn root_scale(self) -> f64 {
+        // e = field − 1023 and ⌊e/2⌋ = ⌊(field + 1)/2⌋ − 512 (a logical
+        // shift: AVX2 has no arithmetic one for 64-bit lanes); the factor's
+        // field is 1023 − ⌊e/2⌋.
+        let field = (self.to_bits() >> 52) & 0x7ff;
+        f64::from_bits((1535 - ((field + 1) >> 1)) << 52)
+    }
 }
 
 impl Native for f32 {
@@ -167,6 +184,11 @@ impl Native for f32 {
         let m = f32::from_bits((bits & MANTISSA) | 127 << 23);
         let field = f32::from_bits(((bits >> 23) & 0xff) | 0x4b00 << 16) - 8388608.0;
         (m, field - 127.0)
+    }
+    #[inline(always)]
+    fn root_scale(self) -> f32 {
+        let field = (self.to_bits() >> 23) & 0xff;
+        f32::from_bits((191 - ((field + 1) >> 1)) << 23)
     }
 }
 
@@ -421,6 +443,10 @@ macro_rules! impl_real_for_float {
                 <$t as Native>::split_exponent(self)
             }
             #[inline(always)]
+            fn root_scale(self) -> Self {
+                <$t as Native>::root_scale(self)
+            }
+            #[inline(always)]
             fn lt(self, other: Self) -> bool {
                 self < other
             }
@@ -534,6 +560,31 @@ mod tests {
         assert_eq!(Real::split_exponent(f32::MIN_POSITIVE), (1.0, -126.0));
         assert_eq!(Real::split_exponent(f64::MAX), (2.0 - f64::EPSILON, 1023.0));
         assert_eq!(Real::split_exponent(f32::MAX), (2.0 - f32::EPSILON, 127.0));
+    }
+
+    /// x·s² in [1, 4) with s a power of two, over every binade of both
+    /// types (and lanes give the scalars' factors); subnormals get 2^512 and
+    /// 2^64, below which x·s² may fall but does not overflow. (Lanes:
+    /// `simd::lanes::tests::lanes_take_the_root_scale_scalars_take`.)
+    #[test]
+    fn root_scale_brings_square_roots_near_one() {
+        let power_of_two = |s: f64| s > 0.0 && s.to_bits() & ((1 << 52) - 1) == 0;
+        for e in -1022..=1023 {
+            for m in [1.0, 1.5, 1.999_999] {
+                let x = m * 2f64.powi(e);
+                let s = Real::root_scale(x);
+                assert!(power_of_two(s) && (1.0..4.0).contains(&(x * s * s)), "{x}: {s}");
+            }
+        }
+        for e in -126..=127 {
+            for m in [1.0f32, 1.5, 1.999_999] {
+                let x = m * 2f32.powi(e);
+                let s = Real::root_scale(x);
+                assert!(power_of_two(s as f64) && (1.0..4.0).contains(&(x * s * s)), "{x}: {s}");
+            }
+        }
+        assert_eq!((Real::root_scale(0.0f64), Real::root_scale(1e-310f64)), (2f64.powi(512), 2f64.powi(512)));
+        assert_eq!((Real::root_scale(0.0f32), Real::root_scale(1e-40f32)), (2f32.powi(64), 2f32.powi(64)));
     }
 
     #[test]

@@ -53,8 +53,8 @@ impl Mandelbulb {
     }
 }
 
-/// (c + i·s)ᵏ for a unit complex number c + i·s: (cos kα, sin kα) for
-/// (cos α, sin α), by squaring (three squarings and a product for k = 8).
+/// (c + i·s)ᵏ by squaring (three squarings for k = 8): for a unit complex
+/// number (cos α, sin α), (cos kα, sin kα).
 #[inline(always)]
 fn unit_power<R: Real>(c: R, s: R, k: u32) -> (R, R) {
     let mul = |(a, b): (R, R), (x, y): (R, R)| (a * x - b * y, a * y + b * x);
@@ -107,6 +107,37 @@ impl Sdf for Mandelbulb {
 }
 
 impl Mandelbulb {
+    /// zᵏ in the bulb's spherical sense, r^k·(sin kθ cos kφ, cos kθ,
+    /// sin kθ sin kφ), for a whole power k, without angles and without
+    /// normalising z: with ρ the distance from the polar axis,
+    /// (y + iρ)ᵏ = rᵏ(cos kθ + i·sin kθ) and (x + iz)ᵏ = ρᵏ(cos kφ + i·sin kφ),
+    /// so the result is (Im A · Re B / ρᵏ, Re A, Im A · Im B / ρᵏ) for A and B
+    /// those powers. (x, z) is first scaled by a power of two s near 1/ρ
+    /// (from ρ²'s exponent, [`Real::root_scale`]: no square root on that
+    /// path, and exact), so that B and (sρ)ᵏ neither underflow nor overflow
+    /// for a point near the axis. Only ρ's square root and one division are
+    /// left, off each other's path: an iteration's chain of dependent
+    /// operations is about a quarter shorter than with cos θ = y/r,
+    /// sin θ = ρ/r, cos φ = x/ρ, sin φ = z/ρ (four divisions after the square
+    /// roots), and the bulb's iteration is bound by that chain's latency.
+    #[inline(always)]
+    fn whole_step<R: Real>(z: Vec3<R>, k: u32) -> Vec3<R> {
+        let zero = R::of(0.0);
+        let rho2 = z.x.sq() + z.z.sq();
+        let rho = rho2.sqrt();
+        let (a_re, a_im) = unit_power(z.y, rho, k);
+        let s = rho2.root_scale();
+        let (b_re, b_im) = unit_power(z.x * s, z.z * s, k);
+        // (sρ)ᵏ: from (sρ)² = s²ρ² for even k (no square root; ρ²·s, then ·s:
+        // s² alone overflows f32 for a subnormal ρ²).
+        let rho_k = if k.is_multiple_of(2) { whole_power_of(rho2 * s * s, k / 2) } else { whole_power_of(rho * s, k) };
+        // On the axis (ρ = 0) sin kθ = 0: the point stays on it. (φ is
+        // then undefined; A's imaginary part is exactly 0.)
+        let off_axis = rho2.gt(zero);
+        let inv = R::select(off_axis, R::of(1.0) / R::select(off_axis, rho_k, R::of(1.0)), zero);
+        Vec3::new(a_im * (b_re * inv), a_re, a_im * (b_im * inv))
+    }
+
     /// The distance estimate at `p`, iterating without angles when given
     /// the power as a whole number `whole`, with them otherwise.
     #[inline(always)]
@@ -124,37 +155,25 @@ impl Mandelbulb {
             if !active.any() {
                 break;
             }
-            // clamp also maps the 0/0 of z = 0 to a finite angle.
-            let cos_theta = (z.y / r).clamp(-one, one);
-            let ((cos_nt, sin_nt), (cos_np, sin_np)) = match whole {
-                Some(k) => {
-                    // θ is in [0, π], so sin θ = ρ/r ≥ 0 with ρ the distance
-                    // from the polar axis; φ = atan2(z, x) has cos φ = x/ρ,
-                    // sin φ = z/ρ, and (1, 0) where ρ = 0, as atan2(0, 0) = 0.
-                    let zero = R::of(0.0);
-                    let rho = (z.x.sq() + z.z.sq()).sqrt();
-                    let sin_theta = R::select(r.gt(zero), (rho / r).min(one), zero);
-                    let off_axis = rho.gt(zero);
-                    let (cos_phi, sin_phi) =
-                        (R::select(off_axis, z.x / rho, one), R::select(off_axis, z.z / rho, zero));
-                    (unit_power(cos_theta, sin_theta, k), unit_power(cos_phi, sin_phi, k))
-                }
-                None => {
-                    let theta = cos_theta.acos() * n;
-                    let phi = z.z.atan2(z.x) * n;
-                    ((theta.cos(), theta.sin()), (phi.cos(), phi.sin()))
-                }
-            };
             let r_pow = match whole {
                 // The same products as `power` makes for lanes of one whole exponent, without
                 // its per-bit floor, compares and selects.
                 Some(k) => whole_power_of(r, k - 1),
                 None => power(r, n - one),
             };
+            let new_z = match whole {
+                Some(k) => Self::whole_step(z, k),
+                None => {
+                    // clamp also maps the 0/0 of z = 0 to a finite angle.
+                    let cos_theta = (z.y / r).clamp(-one, one);
+                    let theta = cos_theta.acos() * n;
+                    let phi = z.z.atan2(z.x) * n;
+                    let (sin_nt, cos_nt, sin_np, cos_np) = (theta.sin(), theta.cos(), phi.sin(), phi.cos());
+                    Vec3::new(sin_nt * cos_np, cos_nt, sin_nt * sin_np) * (r_pow * r)
+                }
+            };
             let new_dr = n * r_pow * dr + one;
-            let zr = r_pow * r;
-            let new_z = Vec3::new(sin_nt * cos_np, cos_nt, sin_nt * sin_np) * zr + p;
-            z = Vec3::select(active, new_z, z);
+            z = Vec3::select(active, new_z + p, z);
             dr = R::select(active, new_dr, dr);
             r = z.length();
             active = active & r.le(bailout);
@@ -268,6 +287,62 @@ mod tests {
                 let p = Vec3::new(x, y, z);
                 let (u, v) = (s.estimate(p, k), s.estimate(p, None));
                 assert!((u - v).abs() <= 1e-9 * (1.0 + v.abs()), "power {power} at ({x}, {y}, {z}): {u} vs {v}");
+            }
+        }
+    }
+
+    /// The iteration step without angles is r^k·(sin kθ cos kφ, cos kθ,
+    /// sin kθ sin kφ) from libm's angles, computed in f64, also where z is
+    /// so near the polar axis that ρᵏ underflows (f32 with ρ = 1e-20: ρ⁸ is
+    /// 1e-160), on the axis itself (where φ is undefined and the point
+    /// stays on the axis) and at z = 0.
+    #[test]
+    fn whole_steps_are_the_spherical_power_near_and_on_the_axis() {
+        let want = |z: [f64; 3], k: u32| {
+            let r = (z[0] * z[0] + z[1] * z[1] + z[2] * z[2]).sqrt();
+            if r == 0.0 {
+                return [0.0; 3];
+            }
+            // θ by atan2 (acos(y/r) rounds to 0 within 1e-8 of the axis).
+            let rho = (z[0] * z[0] + z[2] * z[2]).sqrt();
+            let (theta, phi) = (rho.atan2(z[1]) * k as f64, z[2].atan2(z[0]) * k as f64);
+            let rk = r.powi(k as i32);
+            [rk * theta.sin() * phi.cos(), rk * theta.cos(), rk * theta.sin() * phi.sin()]
+        };
+        // Tiny components are checked to their own size only near θ = 0
+        // (just off the axis, y > 0): elsewhere a tiny sin kθ comes from kθ
+        // near a multiple of π, where the reference's rounding of kθ is
+        // larger than the value.
+        let close = |got: [f64; 3], want: [f64; 3], tol: f64, relative: bool, what: &str| {
+            let scale = want.iter().fold(0.0f64, |m, w| m.max(w.abs()));
+            for i in 0..3 {
+                // Each component within tol of the largest, and tiny ones
+                // also to their own size (near the axis x and z are 1e-19
+                // of y).
+                let err = (got[i] - want[i]).abs();
+                assert!(err <= tol * scale, "{what}: {got:?} vs {want:?}");
+                if relative && want[i].abs() < 1e-6 * scale {
+                    assert!(err <= 1e3 * tol * want[i].abs(), "{what}, component {i}: {got:?} vs {want:?}");
+                }
+                assert!(got[i].is_finite(), "{what}: {got:?}");
+            }
+        };
+        for k in [2, 3, 7, 8, 9] {
+            for z in [
+                [0.3, -0.7, 0.4],
+                [1e-20, 0.5, 2e-20],
+                [-3e-12, -1.1, 1e-12],
+                [0.0, 0.8, 0.0],
+                [0.0, 0.0, 0.0],
+                [1.2, 1e-9, -0.3],
+            ] {
+                let near_axis = z[1] > 0.0 && z[0].abs() + z[2].abs() < 1e-6 * z[1];
+                let g = Mandelbulb::whole_step(Vec3::new(z[0], z[1], z[2]), k);
+                close([g.x, g.y, g.z], want(z, k), 1e-13, near_axis, &format!("f64 k {k} at {z:?}"));
+                let zf = z.map(|c| c as f32);
+                let g = Mandelbulb::whole_step(Vec3::new(zf[0], zf[1], zf[2]), k);
+                let w = want(zf.map(f64::from), k);
+                close([g.x as f64, g.y as f64, g.z as f64], w, 1e-5, near_axis, &format!("f32 k {k} at {z:?}"));
             }
         }
     }

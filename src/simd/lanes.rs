@@ -205,6 +205,11 @@ macro_rules! lanes_impl {
                 (Lanes(parts.map(|p| p.0)), Lanes(parts.map(|p| p.1)))
             }
             #[inline(always)]
+            fn root_scale(self) -> Self {
+                flop(N, 1);
+                self.map(<$t as Native>::root_scale)
+            }
+            #[inline(always)]
             fn lt(self, o: Self) -> Self::Mask {
                 flop(N, 1);
                 LaneMask(std::array::from_fn(|i| -((self.0[i] < o.0[i]) as $m)))
@@ -343,6 +348,17 @@ mod tests {
             let q = Vec3::new(xs[i] as f32, xs[7 - i] as f32, xs[(i + 3) % 8] as f32);
             assert_eq!(dc.0[i], cone.distance(q));
             assert_eq!(dq.0[i], octa.distance(q));
+        }
+    }
+
+    #[test]
+    fn lanes_take_the_root_scale_scalars_take() {
+        let xs = [0.3, 7.0, 1e-200, 0.0, 1e-310, 5e300, 1.0, 2.0];
+        let wide = Lanes::<f64, 8>(xs).root_scale();
+        let narrow = Lanes::<f32, 8>(xs.map(|x| x.min(1e30) as f32)).root_scale();
+        for (i, x) in xs.into_iter().enumerate() {
+            assert_eq!(wide.0[i], Real::root_scale(x), "{x}");
+            assert_eq!(narrow.0[i], Real::root_scale(x.min(1e30) as f32), "{x}");
         }
     }
 
