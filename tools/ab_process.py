@@ -2,18 +2,25 @@
 """Times whole `sphere render` processes, as a user times them, for one binary or two side by side.
 
     python3 tools/ab_process.py [--rounds N] BINARY_A [BINARY_B] -- SCENE [render options...]
+    python3 tools/ab_process.py [--rounds N] --peer "COMMAND" [--peer-cwd DIR] BINARY -- SCENE [options...]
 
 Each round runs every binary once (the order alternating), from spawn to exit, and records the process's wall time,
 its CPU time (user + system) and its peak resident memory (the kernel's ru_maxrss, from wait4). Where the binary
 writes --stats-json with the phases (load_time, prepare_time, wall_time, write_time), the medians of those are
 printed too, and "outside the bands" is the share of the process spent anywhere but rendering bands (start-up,
 loading, preparing, writing). With two binaries, the median of the per-round ratios A/B of the wall times (above 1:
-B is faster) is printed with its range. Standard library only: it runs without the tools' virtual environment.
+B is faster) is printed with its range.
+
+With --peer, A is another program, run as the user gives it (split like a shell line, no shell; in --peer-cwd if
+given), for example the C++ SPHERE tracer's `./examples/sphere_miniapp --scenes=0 --dim=2000,1000` from its build
+folder: its wall time, CPU time and peak memory are measured the same way, and A/B says how many times faster
+`sphere` is. Standard library only: it runs without the tools' virtual environment.
 """
 
 import argparse
 import json
 import os
+import shlex
 import statistics
 import subprocess
 import sys
@@ -45,6 +52,17 @@ def run_once(binary: str, args: list[str], out_dir: Path) -> dict:
     return row
 
 
+def run_peer(command: list[str], cwd: str | None) -> dict:
+    start = time.perf_counter()
+    child = subprocess.Popen(command, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(child.pid, 0)
+    wall = time.perf_counter() - start
+    stderr = child.stderr.read().decode(errors="replace") if child.stderr else ""
+    if status != 0:
+        sys.exit(f"the peer {' '.join(command)} failed ({status}): {stderr.strip()}")
+    return {"wall": wall, "cpu": usage.ru_utime + usage.ru_stime, "peak_mb": usage.ru_maxrss / 1024}
+
+
 def describe(name: str, rows: list[dict]) -> str:
     def med(key: str) -> float:
         return statistics.median(r[key] for r in rows)
@@ -67,6 +85,8 @@ def describe(name: str, rows: list[dict]) -> str:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--rounds", type=int, default=9, help="rounds (default 9)")
+    parser.add_argument("--peer", help="another program's command line, timed as A against the one sphere binary")
+    parser.add_argument("--peer-cwd", help="the folder to run the peer in")
     parser.add_argument("binaries", nargs="+", help="one or two sphere binaries")
     if "--" not in sys.argv:
         parser.error("give the render's arguments after --: SCENE [options]")
@@ -75,18 +95,26 @@ def main() -> int:
     render_args = sys.argv[split + 1 :]
     if len(args.binaries) > 2:
         parser.error("one or two binaries")
+    if args.peer and len(args.binaries) != 1:
+        parser.error("with --peer, give one sphere binary")
     if "-o" not in render_args and "--output" not in render_args:
         parser.error("give the output with -o (its extension picks the format the process writes)")
     # By position: the same binary may be given twice (to see the noise).
-    rows: list[list[dict]] = [[] for _ in args.binaries]
+    names = [f"peer {args.peer}"] if args.peer else []
+    names += args.binaries
+    peer = shlex.split(args.peer) if args.peer else None
+    rows: list[list[dict]] = [[] for _ in names]
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(args.rounds):
-            order = range(len(args.binaries)) if i % 2 == 0 else reversed(range(len(args.binaries)))
+            order = range(len(names)) if i % 2 == 0 else reversed(range(len(names)))
             for k in order:
-                rows[k].append(run_once(args.binaries[k], render_args, Path(tmp)))
-    for name, binary, own in zip(["A", "B"], args.binaries, rows):
+                if peer and k == 0:
+                    rows[k].append(run_peer(peer, args.peer_cwd))
+                else:
+                    rows[k].append(run_once(names[k], render_args, Path(tmp)))
+    for name, binary, own in zip(["A", "B"], names, rows):
         print(describe(f"{name} {binary}", own))
-    if len(args.binaries) == 2:
+    if len(names) == 2:
         a, b = rows
         ratios = sorted(x["wall"] / y["wall"] for x, y in zip(a, b))
         print(

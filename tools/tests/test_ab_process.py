@@ -35,3 +35,49 @@ def test_a_failing_render_is_reported(sphere_bin, tmp_path: Path):
     assert "missing.json" in r.stderr, r.stderr
     r = run(str(sphere_bin), "--", str(REPO / "scenes" / "sphere.json"))
     assert r.returncode == 2 and "-o" in r.stderr, r.stderr
+
+
+def test_a_peer_program_against_sphere(sphere_bin, tmp_path: Path):
+    # A stand-in for a peer tracer: a program that takes 0.3 s and writes a file in its own folder.
+    peer = f"{sys.executable} -c \"import time; time.sleep(0.3); open('peer.ppm', 'w').write('P6')\""
+    out = tmp_path / "o.ppm"
+    scene = REPO / "scenes" / "sphere.json"
+    r = run(
+        "--rounds",
+        "2",
+        "--peer",
+        peer,
+        "--peer-cwd",
+        str(tmp_path),
+        str(sphere_bin),
+        "--",
+        str(scene),
+        "--size",
+        "32x16",
+        "-o",
+        str(out),
+    )
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("A peer ") and "peak " in lines[0], r.stdout
+    assert lines[1].startswith(f"B {sphere_bin}"), r.stdout
+    # The peer's own time is measured: 0.3 s at least.
+    assert float(lines[0].split("process ")[1].split(" s")[0]) >= 0.3, lines[0]
+    assert "A/B process time: median " in lines[2] and "2 rounds" in lines[2], r.stdout
+    assert (tmp_path / "peer.ppm").exists() and out.exists()
+    r = run("--peer", peer, str(sphere_bin), str(sphere_bin), "--", str(scene), "-o", str(out))
+    assert r.returncode == 2 and "one sphere binary" in r.stderr, r.stderr
+    r = run(
+        "--rounds",
+        "1",
+        "--peer",
+        f"{sys.executable} -c 'raise SystemExit(3)'",
+        str(sphere_bin),
+        "--",
+        str(scene),
+        "--size",
+        "8x4",
+        "-o",
+        str(out),
+    )
+    assert r.returncode != 0 and "the peer" in r.stderr and "failed" in r.stderr, r.stderr
