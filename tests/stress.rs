@@ -54,7 +54,8 @@
 //! with its default bounded culling at the measured `BOUNDED_WITHIN_1`);
 //! the simd engine's bounded culling in f32 against the baseline's f32
 //! image at the same bound; and the simd engine without culling against
-//! exact culling, bit for bit, in both precisions. Every render above but these uses the defaults.
+//! exact culling, bit for bit, in both precisions. Every render above but
+//! these uses the defaults.
 //!
 //! Run `cargo test --release --test stress -- --nocapture` for the figures.
 

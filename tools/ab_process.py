@@ -29,18 +29,24 @@ import time
 from pathlib import Path
 
 
-def run_once(binary: str, args: list[str], out_dir: Path) -> dict:
-    stats = out_dir / "stats.json"
-    stats.unlink(missing_ok=True)
-    command = [binary, "render", *args, "--stats-json", str(stats)]
+def spawn(command: list[str], cwd: str | None = None, what: str = "") -> dict:
+    """Runs `command` from spawn to exit: its wall time, CPU time and peak memory. If it fails, exits with its stderr,
+    naming it as `what` (such as "the peer ") and its command line."""
     start = time.perf_counter()
-    child = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    child = subprocess.Popen(command, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(child.pid, 0)
     wall = time.perf_counter() - start
     stderr = child.stderr.read().decode(errors="replace") if child.stderr else ""
     if status != 0:
-        sys.exit(f"{' '.join(command)} failed ({status}): {stderr.strip()}")
-    row = {"wall": wall, "cpu": usage.ru_utime + usage.ru_stime, "peak_mb": usage.ru_maxrss / 1024}
+        sys.exit(f"{what}{' '.join(command)} failed ({status}): {stderr.strip()}")
+    return {"wall": wall, "cpu": usage.ru_utime + usage.ru_stime, "peak_mb": usage.ru_maxrss / 1024}
+
+
+def run_once(binary: str, args: list[str], out_dir: Path) -> dict:
+    stats = out_dir / "stats.json"
+    stats.unlink(missing_ok=True)
+    row = spawn([binary, "render", *args, "--stats-json", str(stats)])
+    wall = row["wall"]
     if stats.exists():
         phases = json.loads(stats.read_text())
         for key in ("load_time", "prepare_time", "wall_time", "write_time"):
@@ -50,17 +56,6 @@ def run_once(binary: str, args: list[str], out_dir: Path) -> dict:
             bands = phases["wall_time"] - phases.get("prepare_time", 0.0)
             row["outside"] = (wall - bands) / wall
     return row
-
-
-def run_peer(command: list[str], cwd: str | None) -> dict:
-    start = time.perf_counter()
-    child = subprocess.Popen(command, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(child.pid, 0)
-    wall = time.perf_counter() - start
-    stderr = child.stderr.read().decode(errors="replace") if child.stderr else ""
-    if status != 0:
-        sys.exit(f"the peer {' '.join(command)} failed ({status}): {stderr.strip()}")
-    return {"wall": wall, "cpu": usage.ru_utime + usage.ru_stime, "peak_mb": usage.ru_maxrss / 1024}
 
 
 def describe(name: str, rows: list[dict]) -> str:
@@ -109,7 +104,7 @@ def main() -> int:
             order = range(len(names)) if i % 2 == 0 else reversed(range(len(names)))
             for k in order:
                 if peer and k == 0:
-                    rows[k].append(run_peer(peer, args.peer_cwd))
+                    rows[k].append(spawn(peer, args.peer_cwd, "the peer "))
                 else:
                     rows[k].append(run_once(names[k], render_args, Path(tmp)))
     for name, binary, own in zip(["A", "B"], names, rows):
