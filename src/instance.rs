@@ -1,6 +1,6 @@
 //! An object placed in the world: a shape and the transform into its frame.
 
-use crate::real::{Constant, Real};
+use crate::real::{Constant, Constants, Real};
 use crate::rotation::RotationConvention;
 use crate::scene::Object;
 use crate::sdf::{AxisPlane, HalfSpace, Sdf};
@@ -17,9 +17,9 @@ pub struct Instance<S> {
     /// `None` when the rotation is the identity and is skipped.
     pub to_local: Option<DMat3>,
     /// `position` and the rows of `to_local` as the distance reads them
-    /// (see [`Constant`]).
-    offset: [Constant; 3],
-    rows: Option<[[Constant; 3]; 3]>,
+    /// (see [`Constants`]).
+    offset: Constants<3>,
+    rows: Option<[Constants<3>; 3]>,
     /// Specialized, for an unrotated plane with an axis for its normal: the
     /// axis, its sign and the displacement ([`AxisPlane`]).
     axis: Option<(usize, bool, Constant)>,
@@ -51,7 +51,7 @@ impl<S: Sdf> Instance<S> {
     }
 
     fn placed(shape: S, position: DVec3, to_local: Option<DMat3>) -> Self {
-        let c = |v: DVec3| v.to_array().map(Constant::new);
+        let c = |v: DVec3| Constants::new(v.to_array());
         Instance {
             shape,
             position,
@@ -65,8 +65,8 @@ impl<S: Sdf> Instance<S> {
 
     #[inline(always)]
     pub fn distance<R: Real>(&self, p: Vec3<R>) -> R {
-        let [x, y, z] = self.offset.map(R::constant);
-        let q = p - Vec3::new(x, y, z);
+        let o = &self.offset;
+        let q = p - Vec3::new(o.get(0), o.get(1), o.get(2));
         match &self.rows {
             // As `Vec3::transform`, term by term.
             // A function, not a closure: LLVM left a closure here out of
@@ -105,8 +105,8 @@ impl<S: Sdf> Instance<S> {
 
 /// One row of a rotation matrix times `q`.
 #[inline(always)]
-fn row<R: Real>(q: Vec3<R>, r: &[Constant; 3]) -> R {
-    q.x * R::constant(r[0]) + q.y * R::constant(r[1]) + q.z * R::constant(r[2])
+fn row<R: Real>(q: Vec3<R>, r: &Constants<3>) -> R {
+    q.x * r.get(0) + q.y * r.get(1) + q.z * r.get(2)
 }
 
 #[cfg(test)]

@@ -136,6 +136,29 @@ impl Constant {
     }
 }
 
+/// `N` constants read together (a position, a row of a rotation), each
+/// precision's values side by side: a scalar `f32` reading three of them
+/// loads 12 contiguous bytes, not three values 16 bytes apart, which LLVM
+/// packed into a vector register with shuffles (docs/benchmarks.md, "The
+/// f32 baseline"). The values are those of [`Constant`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Constants<const N: usize> {
+    wide: [f64; N],
+    narrow: [f32; N],
+}
+
+impl<const N: usize> Constants<N> {
+    pub fn new(v: [f64; N]) -> Self {
+        Constants { wide: v, narrow: v.map(|x| x as f32) }
+    }
+
+    /// Constant `i` in the precision of `R`.
+    #[inline(always)]
+    pub fn get<R: Real>(&self, i: usize) -> R {
+        R::constant(Constant { wide: self.wide[i], narrow: self.narrow[i] })
+    }
+}
+
 /// The primitive float types, as a [`Constant`] gives itself to them.
 pub trait Native: Copy {
     fn from_constant(c: Constant) -> Self;
