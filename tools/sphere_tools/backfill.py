@@ -161,10 +161,16 @@ def build(commit: str, log=print, work: Path | None = None) -> tuple[Path, dict]
     proc = subprocess.run(cmd, cwd=src, env=env, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         # Incremental state can break a sound build: c90df0f failed to link here with "undefined hidden
-        # symbol" errors left by the incremental cache of the commit before. Once more without it before the
-        # commit is recorded as one that does not build (which a rerun would never retry).
-        log(f"{commit[:10]}: the incremental build failed; building again without incremental compilation")
-        env["CARGO_INCREMENTAL"] = "0"
+        # symbol" errors left by the incremental cache of the commit before. Once more from scratch before the
+        # commit is recorded as one that does not build (which a rerun would never retry). The renderer's own
+        # artifacts are cleaned (`cargo clean -p sphere`: its library, whose fingerprint says it is fresh, and
+        # its incremental cache), not bypassed: a build without incremental compilation left the broken cache
+        # in place, and every later commit then failed its first build too (sessions 18-19: each commit built
+        # twice).
+        first = next((line for line in proc.stderr.splitlines() if line.startswith("error")), "no error line")
+        log(f"{commit[:10]}: the incremental build failed ({first[:160]}); cleaning the renderer's build, again")
+        clean = ["cargo", "clean", "--release", "--quiet", "-p", "sphere"]
+        subprocess.run(clean, cwd=src, env=env, capture_output=True, text=True, check=False)
         proc = subprocess.run(cmd, cwd=src, env=env, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         raise BuildFailed(f"{commit[:10]} does not build: {proc.stderr.strip()[-2000:]}")

@@ -67,25 +67,36 @@ def test_backfill_records_each_commit_once_here_and_on_workers(sphere_bin, tmp_p
     assert os.listdir(work / "bin") == [head]  # nothing was built
 
 
-def test_a_failed_incremental_build_is_tried_again_without_it(tmp_path, monkeypatch):
-    """A commit is recorded as one that does not build only when a build without incremental compilation fails
-    too: the incremental cache once left a sound commit (c90df0f) failing to link. Cargo is stubbed (no git,
-    no build): the first call fails as that link did."""
+def test_a_failed_incremental_build_is_tried_again_from_a_clean_build(tmp_path, monkeypatch):
+    """A commit is recorded as one that does not build only when a build after `cargo clean -p sphere` fails
+    too: a broken incremental state once left a sound commit (c90df0f) failing to link. The broken state is
+    cleaned, so the next commit's build does not fail on it again. Cargo is stubbed (no git, no build): it fails
+    as that link did while the broken state is there, and `clean` removes it."""
+    import shutil
     import subprocess
 
     work = tmp_path / "work"
+    cache = work / "target" / "release" / "incremental"
     monkeypatch.setattr(backfill, "WORK", work)
     monkeypatch.setattr(backfill, "git", lambda *args, **kw: "")  # no worktree, no checkout
     monkeypatch.setattr(backfill, "source_key", lambda commit: f"key of {commit}")
     calls = []
 
-    def cargo(fails_without_incremental):
+    def cargo(unsound):
         def run(cmd, cwd, env, **kw):
-            calls.append(env["CARGO_INCREMENTAL"])
-            if env["CARGO_INCREMENTAL"] == "1":
-                return subprocess.CompletedProcess(cmd, 101, "", "rust-lld: error: undefined hidden symbol")
-            if fails_without_incremental:
+            calls.append(cmd[1])
+            assert env["CARGO_INCREMENTAL"] == "1"
+            if cmd[1] == "clean":
+                assert cmd[-2:] == ["-p", "sphere"], cmd
+                shutil.rmtree(cache)
+                return subprocess.CompletedProcess(cmd, 0, "", "")
+            if (cache / "broken").exists():
+                return subprocess.CompletedProcess(
+                    cmd, 101, "", "error: linking with `cc` failed\nundefined hidden symbol"
+                )
+            if unsound:
                 return subprocess.CompletedProcess(cmd, 101, "", "error[E0425]: cannot find value `x`")
+            cache.mkdir(parents=True, exist_ok=True)
             binary = work / "target" / "release" / "sphere"
             binary.parent.mkdir(parents=True, exist_ok=True)
             binary.write_text("#!/bin/sh\n")
@@ -93,19 +104,27 @@ def test_a_failed_incremental_build_is_tried_again_without_it(tmp_path, monkeypa
 
         return run
 
+    cache.mkdir(parents=True)
+    (cache / "broken").write_text("")
     monkeypatch.setattr(backfill.subprocess, "run", cargo(False))
     messages = []
     sound = "a" * 40
     out, how = backfill.build(sound, log=messages.append, work=work)
-    assert calls == ["1", "0"] and out == work / "bin" / sound and out.exists(), (calls, how)
-    assert any("without incremental" in m for m in messages), messages
+    assert calls == ["build", "clean", "build"] and out == work / "bin" / sound and out.exists(), (calls, how)
+    assert any("cleaning" in m and "linking with `cc` failed" in m for m in messages), messages
+    # The next commit builds at the first try, incrementally.
+    calls.clear()
+    backfill.build("c" * 40, log=messages.append, work=work)
+    assert calls == ["build"], calls
 
     calls.clear()
+    cache.mkdir(parents=True, exist_ok=True)
+    (cache / "broken").write_text("")
     monkeypatch.setattr(backfill.subprocess, "run", cargo(True))
     try:
         backfill.build("b" * 40, log=messages.append, work=work)
     except backfill.BuildFailed as e:
         assert "does not build" in str(e) and "E0425" in str(e), e
     else:
-        raise AssertionError("a commit that fails without incremental compilation too was taken as built")
-    assert calls == ["1", "0"]
+        raise AssertionError("a commit that fails after a clean too was taken as built")
+    assert calls == ["build", "clean", "build"]
