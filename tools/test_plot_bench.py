@@ -52,9 +52,11 @@ class PlotBench(unittest.TestCase):
             write_csv(tmp / "bench.csv", COLUMNS, synthetic_rows())
             flops = [["bench96", 800, 400, e, "f64", f] for e, f in (("baseline", 4e9), ("simd", 3e9))]
             write_csv(tmp / "flops.csv", ["scene", "width", "height", "engine", "precision", "flops"], flops)
-            written = plot_bench.main([str(tmp / "bench.csv"), "--flops", str(tmp / "flops.csv"), "--out", str(tmp)])
+            args = [str(tmp / "bench.csv"), "--flops", str(tmp / "flops.csv"), "--bandwidth", "10", "--out", str(tmp)]
+            written = plot_bench.main(args)
             names = sorted(p.name for p in written)
-            self.assertEqual(names, ["roofline.png", "time-vs-objects.png", "time-vs-size.png"])
+            expected = ["gflops-vs-threads.png", "roofline.png", "time-vs-objects.png", "time-vs-size.png"]
+            self.assertEqual(names, expected)
             for p in written:
                 self.assertTrue(p.read_bytes().startswith(b"\x89PNG"), p)
 
@@ -62,8 +64,38 @@ class PlotBench(unittest.TestCase):
             points = plot_bench.roofline_points(rows, plot_bench.read_flops(tmp / "flops.csv"))
             # Two engines at two thread counts match the flop rows.
             self.assertEqual(len(points), 4)
-            for row, gflops in points:
-                self.assertAlmostEqual(gflops, (4e9 if row["engine"] == "baseline" else 3e9) / row["median_s"] / 1e9)
+            for row, intensity, gflops in points:
+                flops = 4e9 if row["engine"] == "baseline" else 3e9
+                self.assertAlmostEqual(gflops, flops / row["median_s"] / 1e9)
+                # 800x400 RGB bytes and 96 objects of 21 f64 numbers.
+                self.assertAlmostEqual(intensity, flops / (800 * 400 * 3 + 96 * 21 * 8))
+
+    def test_compulsory_traffic_and_roofs(self):
+        row = {"width": 10, "height": 10, "objects": 2, "precision": "f32", "engine": "simd", "isa": "avx2"}
+        self.assertEqual(plot_bench.compulsory_bytes(row), 300 + 2 * 21 * 4)
+        self.assertEqual(plot_bench.row_lanes(row), ("AVX2", 8))
+        self.assertEqual(plot_bench.row_lanes({**row, "engine": "baseline"}), ("scalar", 1))
+        self.assertEqual(plot_bench.row_lanes({**row, "isa": "avx512", "precision": "f64"}), ("AVX-512", 8))
+        # Below the ridge the memory roof binds, above it the compute roof.
+        self.assertEqual(plot_bench.roof(2.0, 10.0, 100.0), 20.0)
+        self.assertEqual(plot_bench.roof(50.0, 10.0, 100.0), 100.0)
+
+    def test_flop_counts_per_culling_mode(self):
+        # The flops build's bench CSV has a culling column: off and bounded are told apart.
+        with tempfile.TemporaryDirectory() as tmp:
+            tmp = Path(tmp)
+            header = ["scene", "width", "height", "engine", "precision", "culling", "flops"]
+            counts = [["s", 10, 10, "simd", "f32", "off", 5e9], ["s", 10, 10, "simd", "f32", "bounded", 1e7]]
+            write_csv(tmp / "flops.csv", header, counts)
+            flops = plot_bench.read_flops(tmp / "flops.csv")
+        row = {"scene": "s", "width": 10, "height": 10, "engine": "simd", "precision": "f32", "median_s": 0.5}
+        self.assertEqual(plot_bench.flops_of(flops, {**row, "culling": "off"}), 5e9)
+        self.assertEqual(plot_bench.flops_of(flops, {**row, "culling": "bounded"}), 1e7)
+        self.assertIsNone(plot_bench.flops_of(flops, {**row, "culling": "exact"}))
+
+    def test_bandwidth_is_measured(self):
+        bandwidth = plot_bench.measure_bandwidth(mib=8, reps=2)
+        self.assertTrue(0 < bandwidth < 1e4, bandwidth)
 
     def test_without_flops_skips_the_roofline(self):
         with tempfile.TemporaryDirectory() as tmp:
