@@ -63,7 +63,9 @@
 //! - `renders_are_sane`, `culling_off_is_exact`: no failure in 5,000 cases.
 //!
 //! Cases: [`DEFAULT_CASES`] per property (the whole file takes about 15 s
-//! with `cargo test --release` on 2 cores), or `SPHERE_PROPTEST_CASES=N`.
+//! with `cargo test --release` on 2 cores), or `SPHERE_PROPTEST_CASES=N`,
+//! drawn from the fixed seed [`DEFAULT_SEED`] (the same cases on every run;
+//! `SPHERE_PROPTEST_SEED=random` or `=N` to draw others, see [`config`]).
 //! Failures are saved to `tests/properties.proptest-regressions`
 //! (proptest's default), which is committed, and replayed first on every
 //! run; each shrunk failure found so far is also a scene in `tests/stress/`
@@ -75,7 +77,7 @@ use common::{Agreement, F64_WITHIN_1, agreement, check, within};
 use glam::DVec3;
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
-use proptest::test_runner::{Config as ProptestConfig, RngAlgorithm, TestRng, TestRunner};
+use proptest::test_runner::{Config as ProptestConfig, RngAlgorithm, RngSeed, TestRng, TestRunner};
 use sphere::engine::{self, Culling, Precision};
 use sphere::rotation::RotationConvention;
 use sphere::{RenderOptions, Scene, render};
@@ -98,9 +100,27 @@ const F32_FIXED: (f64, f64) = (0.998, 0.9995);
 const F32_FIXED_MANDELBULB: (f64, f64) = (0.98, 0.99);
 const FIXED_SCENES: usize = 300;
 
+/// The seed of the random cases when `SPHERE_PROPTEST_SEED` is not set.
+const DEFAULT_SEED: u64 = 19;
+
+/// The properties' configuration: [`DEFAULT_CASES`] cases drawn from
+/// [`DEFAULT_SEED`], so that the test command runs the same cases every
+/// time (a rare failing case drawn at random would fail CI on a commit that
+/// did not cause it, as the Mandelbulb case of docs/mutants.md could).
+/// To explore, `SPHERE_PROPTEST_SEED=random` draws a fresh seed and a number
+/// sets one; the seed is printed, and shown with a failure's output.
 fn config() -> ProptestConfig {
     let cases = std::env::var("SPHERE_PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(DEFAULT_CASES);
-    ProptestConfig { cases, ..ProptestConfig::default() }
+    let seed = match std::env::var("SPHERE_PROPTEST_SEED").as_deref() {
+        Err(_) => DEFAULT_SEED,
+        Ok("random") => {
+            use std::hash::{BuildHasher, Hasher};
+            std::collections::hash_map::RandomState::new().build_hasher().finish()
+        }
+        Ok(v) => v.parse().unwrap_or_else(|_| panic!("SPHERE_PROPTEST_SEED={v}: give a number or \"random\"")),
+    };
+    println!("SPHERE_PROPTEST_SEED={seed} SPHERE_PROPTEST_CASES={cases}");
+    ProptestConfig { cases, rng_seed: RngSeed::Fixed(seed), ..ProptestConfig::default() }
 }
 
 type V3 = [f64; 3];
