@@ -11,6 +11,7 @@ note in the rows it could not make.
 Candidates are the commits that can move pixels: those touching src/, Cargo.toml or Cargo.lock (a scene file's
 change moves no pixel here, since every commit renders today's scenes)."""
 
+import functools
 import json
 import os
 import shutil
@@ -133,11 +134,12 @@ def source_key(commit: str) -> str:
 OPT_LEVEL = 3
 
 
-def build(commit: str, log=print, work: Path | None = None) -> tuple[Path, dict]:
+def build(commit: str, log=print, work: Path | None = None, timeout: float | None = None) -> tuple[Path, dict]:
     """The `sphere` binary of `commit` and how it was made ({opt_level, seconds, built_from}). A commit whose
     source_key equals an already built commit's reuses that binary (built_from names it). `work` holds the
     worktree and target directory (default WORK; each Dask worker process has its own); binaries are shared
-    in WORK/bin."""
+    in WORK/bin. `timeout`: seconds a cargo command may take; a build stopped there is a BuildFailed whose note
+    says so, with no clean retry (a crate that keeps LLVM busy for an hour would keep it busy again)."""
     work = work or WORK
     keys_file = WORK / "bin" / "keys.json"
     keys = json.loads(keys_file.read_text()) if keys_file.exists() else {}
@@ -158,7 +160,15 @@ def build(commit: str, log=print, work: Path | None = None) -> tuple[Path, dict]
     env["CARGO_INCREMENTAL"] = "1"
     t0 = time.perf_counter()
     cmd = ["cargo", "build", "--release", "--quiet", "--bin", "sphere"]
+    if timeout is not None:
+        # GNU timeout runs cargo in a process group of its own and signals the whole group, rustc included.
+        cmd = ["timeout", "--kill-after=30", str(round(timeout)), *cmd]
     proc = subprocess.run(cmd, cwd=src, env=env, capture_output=True, text=True, check=False)
+    if timeout is not None and proc.returncode in (124, 137):
+        raise BuildFailed(
+            f"{commit[:10]}: the build was stopped after {_duration(timeout)} (--build-timeout)",
+            note=f"not built: stopped after {_duration(timeout)} (--build-timeout)",
+        )
     if proc.returncode != 0:
         # Incremental state can break a sound build: c90df0f failed to link here with "undefined hidden
         # symbol" errors left by the incremental cache of the commit before. Once more from scratch before the
@@ -172,6 +182,11 @@ def build(commit: str, log=print, work: Path | None = None) -> tuple[Path, dict]
         clean = ["cargo", "clean", "--release", "--quiet", "-p", "sphere"]
         subprocess.run(clean, cwd=src, env=env, capture_output=True, text=True, check=False)
         proc = subprocess.run(cmd, cwd=src, env=env, capture_output=True, text=True, check=False)
+        if timeout is not None and proc.returncode in (124, 137):
+            raise BuildFailed(
+                f"{commit[:10]}: the build from clean was stopped after {_duration(timeout)} (--build-timeout)",
+                note=f"not built: stopped after {_duration(timeout)} (--build-timeout)",
+            )
     if proc.returncode != 0:
         raise BuildFailed(f"{commit[:10]} does not build: {proc.stderr.strip()[-2000:]}")
     seconds = time.perf_counter() - t0
@@ -188,13 +203,23 @@ def build(commit: str, log=print, work: Path | None = None) -> tuple[Path, dict]
     return out, {"opt_level": OPT_LEVEL, "seconds": round(seconds, 1), "built_from": commit}
 
 
+def _duration(seconds: float) -> str:
+    return f"{seconds / 60:.0f} minutes" if seconds >= 120 else f"{seconds:.0f} s"
+
+
 class BuildFailed(RuntimeError):
-    pass
+    """`note`: what the row of a commit that did not build says (the error's last line, or the time limit)."""
+
+    def __init__(self, message: str, note: str | None = None):
+        super().__init__(message)
+        self.note = note or f"does not build: {message.strip().splitlines()[-1]}"
 
 
-def record(commit: str, engines="default", precisions=None, scenes=None, time_runs=1, log=print) -> dict:
+def record(
+    commit: str, engines="default", precisions=None, scenes=None, time_runs=1, log=print, build_timeout=None
+) -> dict:
     """One commit, the unit of work: its build, then its renders scored; {rows, build_seconds, render_seconds}
-    (rows not yet written), or {failed: message}. On a Dask worker the build uses a work folder of the worker
+    (rows not yet written), or {failed: message, note: what its row says}. On a Dask worker the build uses a work folder of the worker
     process's own, so that concurrent builds do not share a worktree."""
     work = None
     try:
@@ -205,9 +230,9 @@ def record(commit: str, engines="default", precisions=None, scenes=None, time_ru
         pass
     t0 = time.perf_counter()
     try:
-        binary, how = build(commit, log, work)
+        binary, how = build(commit, log, work, timeout=build_timeout)
     except BuildFailed as e:
-        return {"failed": str(e)}
+        return {"failed": str(e), "note": e.note}
     t1 = time.perf_counter()
     renderer = ours.Binary(binary)
     names = renderer.engines()
@@ -238,11 +263,13 @@ def backfill(
     workers=None,
     scheduler=None,
     newest_first=True,
+    build_timeout=None,
 ) -> dict:
     """Builds and records every candidate commit of `rev_range` without clean rows in `metrics_file`, newest
     first (or oldest), here or on a Dask cluster (`workers`, `scheduler`: one task per commit). Each commit's rows are
     appended as it finishes, so an interrupted backfill resumes where it stopped. `engines`: "default" (the
-    engine each build lists first), "all", or a list. Returns counts and the seconds spent building and
+    engine each build lists first), "all", or a list. `build_timeout`: seconds a commit's build may take (then it
+    is recorded as not built, with a note). Returns counts and the seconds spent building and
     rendering."""
     metrics_file = metrics_file or track.METRICS_FILE
     todo = [c for c in candidates(rev_range) if c not in recorded(track.read_rows(metrics_file))]
@@ -255,21 +282,21 @@ def backfill(
     log(f"backfill: {len(todo)} commits to record")
     summary = {"recorded": 0, "failed": [], "build_seconds": 0.0, "render_seconds": 0.0}
     args = (engines, precisions, scenes, time_runs)
+    one = functools.partial(record, build_timeout=build_timeout)
     if workers or scheduler:
         from sphere_tools import cluster
 
-        tasks = [(f"backfill-{c}", record, (c, *args)) for c in todo]
+        tasks = [(f"backfill-{c}", one, (c, *args)) for c in todo]
         finished = ((key.removeprefix("backfill-"), out) for key, out in cluster.run(tasks, workers, scheduler, log))
     else:
-        finished = ((c, record(c, *args, log=log)) for c in todo)
+        finished = ((c, one(c, *args, log=log)) for c in todo)
     for commit, out in finished:
         if "failed" in out:
             log(out["failed"])
             summary["failed"].append(commit)
             # Recorded too, as a row without metrics, so that a rerun does not build it again.
-            last = out["failed"].strip().splitlines()[-1]
             note = {"commit": commit, "commit_date": ours.git_commit_date(commit), "dirty": False}
-            note.update(scene="*", engine="*", precision="*", note=f"does not build: {last}")
+            note.update(scene="*", engine="*", precision="*", note=out["note"])
             track.append_rows(metrics_file, [note])
             continue
         track.append_rows(metrics_file, out["rows"])

@@ -230,6 +230,8 @@ def cmd_backfill(args) -> int:
     from sphere_tools import backfill
 
     engines = args.engines if args.engines not in (["default"], ["all"]) else args.engines[0]
+    if not args.build_timeout >= 0:
+        raise UserError(f"--build-timeout {args.build_timeout}: give minutes >= 0 (0: no limit)")
     s = backfill.backfill(
         args.range,
         engines,
@@ -241,6 +243,7 @@ def cmd_backfill(args) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         newest_first=not args.oldest_first,
+        build_timeout=args.build_timeout * 60 if args.build_timeout > 0 else None,
     )
     print(
         f"backfill: {s['recorded']} commits recorded (build {s['build_seconds']:.0f} s, renders "
@@ -467,6 +470,13 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--time-runs", type=int, default=1, help="renders per row, times their median (default 1)")
     b.add_argument("--workers", type=int, help="build and record commits on a local Dask cluster of N processes")
     b.add_argument("--oldest-first", action="store_true", help="record the oldest commits first (default: newest)")
+    b.add_argument(
+        "--build-timeout",
+        type=float,
+        default=45,
+        metavar="MINUTES",
+        help="stop a commit's build after this long and record it as not built (default 45; 0: no limit)",
+    )
     b.add_argument("--scheduler", help="... or on the Dask cluster at this address (tcp://HOST:PORT)")
     b.set_defaults(func=cmd_backfill)
 

@@ -1,5 +1,7 @@
 """Backfill's choice of commits and its test of "the same program": tokens without comments and layout."""
 
+from pathlib import Path
+
 from sphere_tools import backfill
 
 
@@ -128,3 +130,48 @@ def test_a_failed_incremental_build_is_tried_again_from_a_clean_build(tmp_path, 
     else:
         raise AssertionError("a commit that fails after a clean too was taken as built")
     assert calls == ["build", "clean", "build"]
+
+
+def test_a_build_past_its_time_limit_is_stopped_with_its_compiler_and_recorded_as_not_built(tmp_path, monkeypatch):
+    """A commit whose crate keeps LLVM busy for an hour (57393f3 here) must not hold a backfill up: its build is
+    stopped at `build_timeout`, the compiler it started included (cargo is stubbed by a script whose child
+    sleeps as rustc would), and the commit gets a row that says so, without metrics."""
+    import os
+    import time
+
+    from sphere_tools import track
+
+    head = backfill.git("rev-parse", "HEAD").strip()
+    bin_dir = tmp_path / "stub"
+    bin_dir.mkdir()
+    child = tmp_path / "child.pid"
+    (bin_dir / "cargo").write_text(f"#!/bin/sh\nsleep 300 &\necho $! > {child}\nwait\n")
+    (bin_dir / "cargo").chmod(0o755)
+    monkeypatch.setenv("PATH", f"{bin_dir}{os.pathsep}{os.environ['PATH']}")
+    work = tmp_path / "work"
+    (work / "src").mkdir(parents=True)
+    monkeypatch.setattr(backfill, "WORK", work)
+    monkeypatch.setattr(backfill, "git", lambda *args, **kw: "")  # no worktree, no checkout
+    monkeypatch.setattr(backfill, "source_key", lambda commit: f"key of {commit}")
+    monkeypatch.setattr(backfill, "candidates", lambda rev_range=None: [head])
+    metrics_file = tmp_path / "metrics.jsonl"
+    messages = []
+    t0 = time.monotonic()
+    s = backfill.backfill(metrics_file=metrics_file, log=messages.append, build_timeout=2)
+    assert time.monotonic() - t0 < 30, "the build was not stopped at its limit"
+    assert s["failed"] == [head] and s["recorded"] == 0, s
+    [row] = track.read_rows(metrics_file)
+    assert row["commit"] == head and row["note"] == "not built: stopped after 2 s (--build-timeout)", row
+    assert "metrics" not in row
+    assert any("stopped after 2 s" in m for m in messages), messages
+    pid = int(child.read_text())
+    for _ in range(50):
+        try:
+            state = (Path("/proc") / str(pid) / "status").read_text()
+        except FileNotFoundError:
+            break
+        if "\nState:\tZ" in state:
+            break
+        time.sleep(0.1)
+    else:
+        raise AssertionError(f"the compiler's stand-in (pid {pid}) outlived the stopped build")
