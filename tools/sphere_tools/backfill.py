@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 from sphere_tools import ours, track
+from sphere_tools.errors import UserError
 
 # Worktrees, target directories and binaries of backfill builds (SPHERE_BACKFILL_DIR moves them; Dask workers
 # started from this process inherit it).
@@ -141,6 +142,14 @@ def build(commit: str, log=print, work: Path | None = None, timeout: float | Non
     in WORK/bin. `timeout`: seconds a cargo command may take; a build stopped there is a BuildFailed whose note
     says so, with no clean retry (a crate that keeps LLVM busy for an hour would keep it busy again)."""
     work = work or WORK
+    repo, where = ours.REPO.resolve(), work.resolve()
+    if where.is_relative_to(repo) and not where.is_relative_to(repo / "target" / "backfill"):
+        # This checkout's Cargo.toml is a workspace that excludes only target/backfill: any other folder inside
+        # it would claim the checked-out commits as its members ("believes it's in a workspace when it's not").
+        raise UserError(
+            f"backfill folder {work} (SPHERE_BACKFILL_DIR) lies inside this checkout, whose Cargo workspace would "
+            "take in every commit built there: choose a folder outside it or under target/backfill"
+        )
     keys_file = WORK / "bin" / "keys.json"
     keys = json.loads(keys_file.read_text()) if keys_file.exists() else {}
     key = source_key(commit)

@@ -175,3 +175,35 @@ def test_a_build_past_its_time_limit_is_stopped_with_its_compiler_and_recorded_a
         time.sleep(0.1)
     else:
         raise AssertionError(f"the compiler's stand-in (pid {pid}) outlived the stopped build")
+
+
+def test_a_backfill_folder_inside_the_checkout_is_refused_before_any_build(tmp_path, monkeypatch):
+    """The checkout's Cargo workspace excludes only target/backfill: a SPHERE_BACKFILL_DIR elsewhere inside it made
+    every build fail as "believes it's in a workspace when it's not", and each commit was recorded as one that does
+    not build. Such a folder is refused with one line that says what to choose instead; outside the checkout and
+    under target/backfill are accepted."""
+    import shutil
+
+    import pytest
+
+    from sphere_tools import ours
+    from sphere_tools.errors import UserError
+
+    monkeypatch.setattr(backfill, "source_key", lambda commit: f"key of {commit}")
+
+    def built(work):
+        monkeypatch.setattr(backfill, "WORK", work)
+        (work / "bin").mkdir(parents=True, exist_ok=True)
+        (work / "bin" / ("a" * 40)).write_text("")  # already built: nothing runs
+        return backfill.build("a" * 40, work=work)
+
+    inside = ours.REPO / "target" / "elsewhere-test" / str(tmp_path.name)
+    with pytest.raises(UserError, match="lies inside this checkout.*outside it or under target/backfill"):
+        backfill.build("a" * 40, work=inside)
+    assert not inside.exists()
+    assert built(tmp_path / "outside")[0] == tmp_path / "outside" / "bin" / ("a" * 40)
+    under = ours.REPO / "target" / "backfill" / f"test-{tmp_path.name}"
+    try:
+        assert built(under)[0] == under / "bin" / ("a" * 40)
+    finally:
+        shutil.rmtree(under, ignore_errors=True)
