@@ -2,6 +2,7 @@
 
 import argparse
 import json
+import subprocess
 import sys
 import traceback
 from pathlib import Path
@@ -209,19 +210,43 @@ def _rows(path) -> list[dict]:
     return track.read_rows(errors.input_file(path, "metrics file"))
 
 
+def _commit(rev: str | None, option: str, rows: list[dict]) -> str | None:
+    """The full hash of `rev` (a short hash, a tag, HEAD~3), which must be a recorded commit: a revision that
+    matched no row used to be ignored without a word, and the series then started at their first commit."""
+    if rev is None:
+        return None
+    proc = subprocess.run(
+        ["git", "rev-parse", "--verify", "--quiet", f"{rev}^{{commit}}"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if proc.returncode != 0:
+        raise UserError(f"{option} {rev}: not a commit of this repository")
+    full = proc.stdout.strip()
+    if not any(r.get("commit") == full for r in rows):
+        raise UserError(
+            f"{option} {rev}: commit {full[:10]} has no recorded rows (backfill it, or choose one that has)"
+        )
+    return full
+
+
 def cmd_history(args) -> int:
     from sphere_tools import history
 
     if args.plot:
         errors.output_path(args.plot, "--plot", (".png",))
-    return history.report(_rows(args.metrics), args.plot or None, args.baseline, log=print)
+    rows = _rows(args.metrics)
+    return history.report(rows, args.plot or None, _commit(args.baseline, "--baseline", rows), log=print)
 
 
 def cmd_dashboard(args) -> int:
     from sphere_tools import dashboard
 
     out = errors.output_folder(args.output, "-o")
-    index = dashboard.write(_rows(args.metrics), out, args.baseline)
+    rows = _rows(args.metrics)
+    index = dashboard.write(rows, out, _commit(args.baseline, "--baseline", rows))
     print(f"wrote {index} (serve it: python3 -m http.server -d {index.parent} -b 127.0.0.1)")
     return 0
 
@@ -255,12 +280,13 @@ def cmd_backfill(args) -> int:
 def cmd_moved(args) -> int:
     from sphere_tools import backfill, history
 
-    h = history.build(_rows(args.metrics))
+    rows = _rows(args.metrics)
+    h = history.build(rows)
     k = (args.scene, args.engine, args.precision)
     if k not in h.series:
         known = ", ".join(sorted({"/".join(x) for x in h.series})) or "none"
         raise UserError(f"no recorded series {'/'.join(k)} (known: {known})")
-    found = history.first_moved(h, k, args.metric, args.since)
+    found = history.first_moved(h, k, args.metric, _commit(args.since, "--since", rows))
     tol = history.TOLERANCE[args.metric]
     if found is None:
         print(f"{'/'.join(k)} {args.metric}: within {tol} of its first recorded value on every recorded commit")
@@ -441,7 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     h.add_argument("--metrics", default=metrics_file, help="JSON lines file (default reference/metrics.jsonl)")
     h.add_argument("--plot", default=str(REPORTS / "history.png"), help="output PNG ('' for none)")
-    h.add_argument("--baseline", help="commit (full hash) to measure drift and plot changes from (default: first)")
+    h.add_argument("--baseline", help="recorded commit to measure drift and plot changes from (default: first)")
     h.set_defaults(func=cmd_history)
 
     d = sub.add_parser("dashboard", help="the metrics history as a static HTML site")
@@ -452,7 +478,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument(
         "-o", "--output", default=str(REPORTS / "dashboard"), help="folder (default target/reference-report)"
     )
-    d.add_argument("--baseline", help="full commit hash the changes are measured from (default: the first recorded)")
+    d.add_argument("--baseline", help="recorded commit the changes are measured from (default: the first recorded)")
     d.add_argument("--metrics", default=metrics_file, help="JSON lines file")
     d.set_defaults(func=cmd_dashboard)
 
@@ -490,7 +516,7 @@ def build_parser() -> argparse.ArgumentParser:
     mv.add_argument("--engine", default="simd")
     mv.add_argument("--precision", default="f64")
     mv.add_argument("--metric", default="psnr", choices=sorted(history_tolerances()))
-    mv.add_argument("--since", help="full commit hash to start from")
+    mv.add_argument("--since", help="recorded commit to start from (default: the first recorded)")
     mv.add_argument("--metrics", default=metrics_file, help="JSON lines file")
     mv.set_defaults(func=cmd_moved)
 

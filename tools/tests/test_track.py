@@ -140,3 +140,25 @@ def test_track_refuses_a_module_built_from_another_commit(tmp_path):
     with pytest.raises(RuntimeError, match="built from g0123456789ab, but this checkout is at"):
         track.track(scenes=["sphere"], metrics_file=tmp_path / "m.jsonl", renderer=module)
     assert not (tmp_path / "m.jsonl").exists()
+
+
+def test_history_baseline_takes_a_short_hash_and_refuses_what_it_cannot_use(tmp_path, capsys):
+    """`--baseline` (history, dashboard) and `--since` (moved) take any revision git knows, as a short hash: a
+    short hash used to match no row and be ignored without a word, the drift then measured from the first commit.
+    A revision that is no commit, or a commit without rows, is a usage error (exit 2) naming the option."""
+    from sphere_tools import backfill, cli, errors
+
+    first, second = backfill.git("rev-list", "--max-count=2", "HEAD").split()[::-1]
+    metrics = tmp_path / "m.jsonl"
+    track.append_rows(metrics, [_row(first, 40.0), _row(second, 30.0)])
+    # Drift from the first commit: exit 1; from the second, by its short hash: nothing to report.
+    assert cli.main(["history", "--metrics", str(metrics)]) == 1
+    assert cli.main(["history", "--metrics", str(metrics), "--baseline", second[:7]]) == 0
+    capsys.readouterr()
+    assert cli.main(["history", "--metrics", str(metrics), "--baseline", "no-such-revision"]) == errors.BAD_INPUT
+    assert "--baseline no-such-revision: not a commit" in capsys.readouterr().err
+    unrecorded = backfill.git("rev-parse", "HEAD~2").strip()
+    assert (
+        cli.main(["moved", "--metrics", str(metrics), "--scene", "sphere", "--since", unrecorded]) == errors.BAD_INPUT
+    )
+    assert f"--since {unrecorded}: commit {unrecorded[:10]} has no recorded rows" in capsys.readouterr().err
