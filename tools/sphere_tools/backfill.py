@@ -172,12 +172,15 @@ def build(commit: str, log=print, work: Path | None = None, timeout: float | Non
     if timeout is not None:
         # GNU timeout runs cargo in a process group of its own and signals the whole group, rustc included.
         cmd = ["timeout", "--kill-after=30", str(round(timeout)), *cmd]
-    proc = subprocess.run(cmd, cwd=src, env=env, capture_output=True, text=True, check=False)
-    if timeout is not None and proc.returncode in (124, 137):
-        raise BuildFailed(
-            f"{commit[:10]}: the build was stopped after {_duration(timeout)} (--build-timeout)",
-            note=f"not built: stopped after {_duration(timeout)} (--build-timeout)",
-        )
+
+    def attempt(what: str) -> subprocess.CompletedProcess:
+        proc = subprocess.run(cmd, cwd=src, env=env, capture_output=True, text=True, check=False)
+        if timeout is not None and proc.returncode in (124, 137):
+            limit = f"stopped after {_duration(timeout)} (--build-timeout)"
+            raise BuildFailed(f"{commit[:10]}: {what} was {limit}", note=f"not built: {limit}")
+        return proc
+
+    proc = attempt("the build")
     if proc.returncode != 0:
         # Incremental state can break a sound build: c90df0f failed to link here with "undefined hidden
         # symbol" errors left by the incremental cache of the commit before. Once more from scratch before the
@@ -190,12 +193,7 @@ def build(commit: str, log=print, work: Path | None = None, timeout: float | Non
         log(f"{commit[:10]}: the incremental build failed ({first[:160]}); cleaning the renderer's build, again")
         clean = ["cargo", "clean", "--release", "--quiet", "-p", "sphere"]
         subprocess.run(clean, cwd=src, env=env, capture_output=True, text=True, check=False)
-        proc = subprocess.run(cmd, cwd=src, env=env, capture_output=True, text=True, check=False)
-        if timeout is not None and proc.returncode in (124, 137):
-            raise BuildFailed(
-                f"{commit[:10]}: the build from clean was stopped after {_duration(timeout)} (--build-timeout)",
-                note=f"not built: stopped after {_duration(timeout)} (--build-timeout)",
-            )
+        proc = attempt("the build from clean")
     if proc.returncode != 0:
         raise BuildFailed(f"{commit[:10]} does not build: {proc.stderr.strip()[-2000:]}")
     seconds = time.perf_counter() - t0
@@ -228,8 +226,8 @@ def record(
     commit: str, engines="default", precisions=None, scenes=None, time_runs=1, log=print, build_timeout=None
 ) -> dict:
     """One commit, the unit of work: its build, then its renders scored; {rows, build_seconds, render_seconds}
-    (rows not yet written), or {failed: message, note: what its row says}. On a Dask worker the build uses a work folder of the worker
-    process's own, so that concurrent builds do not share a worktree."""
+    (rows not yet written), or {failed: message, note: what its row says}. On a Dask worker the build uses a work
+    folder of the worker process's own, so that concurrent builds do not share a worktree."""
     work = None
     try:
         from distributed import get_worker

@@ -215,16 +215,12 @@ def _commit(rev: str | None, option: str, rows: list[dict]) -> str | None:
     matched no row used to be ignored without a word, and the series then started at their first commit."""
     if rev is None:
         return None
-    proc = subprocess.run(
-        ["git", "rev-parse", "--verify", "--quiet", f"{rev}^{{commit}}"],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    if proc.returncode != 0:
-        raise UserError(f"{option} {rev}: not a commit of this repository")
-    full = proc.stdout.strip()
+    from sphere_tools import backfill
+
+    try:
+        full = backfill.git("rev-parse", "--verify", "--quiet", f"{rev}^{{commit}}").strip()
+    except subprocess.CalledProcessError:
+        raise UserError(f"{option} {rev}: not a commit of this repository") from None
     if not any(r.get("commit") == full for r in rows):
         raise UserError(
             f"{option} {rev}: commit {full[:10]} has no recorded rows (backfill it, or choose one that has)"
