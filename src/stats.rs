@@ -3,6 +3,56 @@
 use std::ops::AddAssign;
 use std::time::Duration;
 
+/// The kinds of march a packet makes, for [`Counters::occupancy`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RayKind {
+    /// Camera rays (and the unshaded centre rays of an even spp).
+    Camera = 0,
+    Shadow = 1,
+    Reflection = 2,
+}
+
+impl RayKind {
+    pub const ALL: [RayKind; 3] = [RayKind::Camera, RayKind::Shadow, RayKind::Reflection];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            RayKind::Camera => "camera",
+            RayKind::Shadow => "shadow",
+            RayKind::Reflection => "reflection",
+        }
+    }
+}
+
+/// How full the packets of one kind of march were: lanes live when a march
+/// began, and lanes busy while it stepped. The two tell apart the two ways
+/// lanes idle. Packets that start part empty (shadow rays only where the
+/// surface faces the light, reflections only off mirrors, padding past the
+/// image edge) would need rays gathered from several packets before the
+/// march; lanes that finish early while their neighbours still march need
+/// new rays during it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Occupancy {
+    /// Packet marches, and the lanes they had (marches × lanes).
+    pub marches: u64,
+    pub lanes: u64,
+    /// Lanes live at the start of those marches.
+    pub started: u64,
+    /// March steps of the live lanes, and lanes of the packet steps.
+    pub steps: u64,
+    pub lane_slots: u64,
+}
+
+impl AddAssign for Occupancy {
+    fn add_assign(&mut self, o: Self) {
+        self.marches += o.marches;
+        self.lanes += o.lanes;
+        self.started += o.started;
+        self.steps += o.steps;
+        self.lane_slots += o.lane_slots;
+    }
+}
+
 /// What a render did. Counted by the engines as they go (per row, then
 /// summed), so that engines can be compared by work as well as by time.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -19,6 +69,9 @@ pub struct Counters {
     /// equals `steps`). `steps` over this
     /// is the lanes' occupancy: what packet divergence costs.
     pub lane_slots: u64,
+    /// `steps` and `lane_slots` by kind of march (indexed by [`RayKind`]),
+    /// with how full each march's packet was when it began.
+    pub occupancy: [Occupancy; 3],
     /// Evaluations of one object's SDF (a step over k objects counts k; a
     /// normal counts 6).
     pub sdf_evals: u64,
@@ -49,6 +102,9 @@ impl AddAssign for Counters {
         self.reflection_rays += o.reflection_rays;
         self.steps += o.steps;
         self.lane_slots += o.lane_slots;
+        for (a, b) in self.occupancy.iter_mut().zip(o.occupancy) {
+            *a += b;
+        }
         self.sdf_evals += o.sdf_evals;
         self.rays_at_step_limit += o.rays_at_step_limit;
         self.stalls += o.stalls;
@@ -81,7 +137,7 @@ impl Stats {
         format!(
             "wall time: {secs:.3} s ({threads} threads), {prep:.3} s of it preparing the scene\n\
              rays: {rays} (primary {p}, shadow {s}, reflection {r})\n\
-             march steps: {steps} ({spr:.2} per ray){occupancy}\n\
+             march steps: {steps} ({spr:.2} per ray){occupancy}{kinds}\n\
              sdf evaluations: {evals} ({epp:.1} per pixel)\n\
              rays at step limit: {rl}\n\
              pixels at step limit: {pl} of {pixels}\n\
@@ -98,6 +154,21 @@ impl Stats {
                 String::new()
             } else {
                 format!(", packet lanes {:.1}% busy", 100.0 * per(c.steps, c.lane_slots))
+            },
+            kinds = if c.lane_slots == 0 || c.lane_slots == c.steps {
+                String::new()
+            } else {
+                let kind = |k: RayKind| {
+                    let o = &c.occupancy[k as usize];
+                    format!(
+                        "{} {:.1}% busy, {:.1}% live at the start, {:.1}% of the lane steps",
+                        k.name(),
+                        100.0 * per(o.steps, o.lane_slots),
+                        100.0 * per(o.started, o.lanes),
+                        100.0 * per(o.lane_slots, c.lane_slots),
+                    )
+                };
+                format!("\npacket lanes by march: {}", RayKind::ALL.map(kind).join("; "))
             },
             evals = c.sdf_evals,
             epp = per(c.sdf_evals, pixels),
@@ -126,6 +197,16 @@ impl Stats {
             "steps": c.steps,
             "lane_slots": c.lane_slots,
             "lane_occupancy": if c.lane_slots == 0 { None } else { Some(c.steps as f64 / c.lane_slots as f64) },
+            "occupancy": RayKind::ALL.iter().map(|&k| {
+                let o = &c.occupancy[k as usize];
+                (k.name().to_string(), serde_json::json!({
+                    "marches": o.marches,
+                    "lanes": o.lanes,
+                    "started": o.started,
+                    "steps": o.steps,
+                    "lane_slots": o.lane_slots,
+                }))
+            }).collect::<serde_json::Map<_, _>>(),
             "sdf_evals": c.sdf_evals,
             "rays_at_step_limit": c.rays_at_step_limit,
             "pixels_at_step_limit": c.pixels_at_step_limit,

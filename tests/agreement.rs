@@ -11,6 +11,7 @@ mod common;
 
 use common::{F32_WITHIN_1, F32_WITHIN_8, F64_WITHIN_1, scenes};
 use sphere::engine::{self, Culling, Precision};
+use sphere::stats::Counters;
 use sphere::{Image, RenderOptions, Scene, Settings, render};
 
 /// With the default culling (`Culling::DEFAULT`), as a user renders.
@@ -107,6 +108,8 @@ fn engines_render_the_baselines_image_to_the_bit() {
                     render(&scene, &settings, &options, &|_| {}).unwrap()
                 };
                 let base = run("baseline", Culling::Off);
+                let what = format!("{name} spp {spp} {} baseline", precision.name());
+                failures.extend(occupancy_slips(&what, &base.stats.counters));
                 for (engine, culling) in
                     [("algorithmic", Culling::Off), ("simd", Culling::Off), ("simd", Culling::Exact)]
                 {
@@ -123,6 +126,11 @@ fn engines_render_the_baselines_image_to_the_bit() {
                     {
                         failures.push(format!("{what}: rays or steps differ: {c:?} against {b:?}"));
                     }
+                    let kind_steps = |c: &Counters| c.occupancy.map(|o| o.steps);
+                    if kind_steps(c) != kind_steps(b) {
+                        failures.push(format!("{what}: steps by kind of march differ: {c:?} against {b:?}"));
+                    }
+                    failures.extend(occupancy_slips(&what, c));
                     if engine == "simd" && culling == Culling::Off && c.sdf_evals != b.sdf_evals {
                         failures.push(format!("{what}: {} SDF evaluations against {}", c.sdf_evals, b.sdf_evals));
                     }
@@ -131,6 +139,27 @@ fn engines_render_the_baselines_image_to_the_bit() {
         }
     }
     assert!(failures.is_empty(), "engines disagree with the baseline: {failures:#?}");
+}
+
+/// What is wrong with the packet occupancy of counters `c` (nothing: empty):
+/// each kind of march starts with as many live lanes as rays of its kind
+/// were traced, has at most as many as its packets' lanes, and the kinds'
+/// steps and lane slots add up to the totals.
+fn occupancy_slips(what: &str, c: &Counters) -> Vec<String> {
+    let mut slips = Vec::new();
+    let [camera, shadow, reflection] = c.occupancy;
+    if (camera.started, shadow.started, reflection.started) != (c.primary_rays, c.shadow_rays, c.reflection_rays) {
+        slips.push(format!("{what}: marches started with other lanes than rays traced: {c:?}"));
+    }
+    let o = c.occupancy;
+    if o.iter().map(|k| k.steps).sum::<u64>() != c.steps || o.iter().map(|k| k.lane_slots).sum::<u64>() != c.lane_slots
+    {
+        slips.push(format!("{what}: the kinds of march do not add up to the totals: {c:?}"));
+    }
+    if o.iter().any(|k| k.started > k.lanes || k.steps > k.lane_slots) {
+        slips.push(format!("{what}: more busy lanes than lanes: {c:?}"));
+    }
+    slips
 }
 
 /// Exact culling skips only objects a bound proves farther than the

@@ -117,6 +117,13 @@ fn stats_json_has_the_figures_of_stats() {
     assert!(steps > 0 && text.contains(&format!("march steps: {steps} ")), "{steps} vs {text}");
     let evals = v["sdf_evals"].as_u64().unwrap();
     assert!(text.contains(&format!("sdf evaluations: {evals} ")), "{evals} vs {text}");
+    // The packets by kind of march: camera marches start with one lane per
+    // camera ray, and the kinds' steps are all the steps.
+    let kinds = &v["occupancy"];
+    assert_eq!(kinds["camera"]["started"], 200, "{kinds}");
+    let by_kind: u64 = ["camera", "shadow", "reflection"].iter().map(|k| kinds[k]["steps"].as_u64().unwrap()).sum();
+    assert_eq!(by_kind, steps, "{kinds}");
+    assert!(text.contains("packet lanes by march: camera "), "{text}");
     let out = sphere(&[&args[..], &["--stats-json", "-"]].concat(), dir.path());
     let v2: serde_json::Value = serde_json::from_slice(&out.stdout).expect("standard output is the JSON alone");
     assert_eq!(v2["steps"], v["steps"]);

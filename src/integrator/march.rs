@@ -13,6 +13,7 @@ use super::{Integrator, March, Probe, Rays, SceneDistance, Tally};
 use crate::real::{Mask, Packet};
 use crate::shading::Shadows;
 use crate::simd::isa;
+use crate::stats::RayKind;
 use crate::stepping::{Step, Stepper, Stepping};
 use crate::vector::Vec3;
 
@@ -27,6 +28,7 @@ struct Segment<'s, L: Packet> {
     from_camera: bool,
     reach: f64,
     stepping: &'s Stepping,
+    kind: RayKind,
 }
 
 /// What a kind of ray does along its march.
@@ -105,7 +107,8 @@ impl<S> Integrator<'_, S> {
     {
         let max_t = L::of(self.settings.max_distance);
         let rays = Rays { o, d, t_max: max_t, active };
-        let segment = Segment { rays, leaving, from_camera, reach: 0.0, stepping: &self.stepping };
+        let kind = if from_camera { RayKind::Camera } else { RayKind::Reflection };
+        let segment = Segment { rays, leaving, from_camera, reach: 0.0, stepping: &self.stepping, kind };
         let mut first = FirstHit { max_t, id: L::of(-1.0), hit: L::mask_from_fn(|_| false) };
         let (t, at_limit) = self.walk(&segment, &mut first, tally);
         March { t, id: first.id, hit: first.hit, at_limit }
@@ -141,7 +144,14 @@ impl<S> Integrator<'_, S> {
             None => 0.0,
         };
         let rays = Rays { o: q, d: l, t_max: dist, active };
-        let segment = Segment { rays, leaving, from_camera: false, reach, stepping: &self.shadow_stepping };
+        let segment = Segment {
+            rays,
+            leaving,
+            from_camera: false,
+            reach,
+            stepping: &self.shadow_stepping,
+            kind: RayKind::Shadow,
+        };
         let mut light = Light { dist, k: k.map(L::of), vis: L::of(1.0) };
         self.walk(&segment, &mut light, tally);
         light.vis
@@ -165,7 +175,7 @@ impl<S> Integrator<'_, S> {
         isa::vectorized::<L, _>(
             #[inline(always)]
             || {
-                let Segment { rays, leaving, from_camera, reach, stepping } = *seg;
+                let Segment { rays, leaving, from_camera, reach, stepping, kind } = *seg;
                 let Rays { o, d, t_max, mut active } = rays;
                 let st = Stepper::<L>::new(stepping, self.settings.epsilon);
                 let (zero, one) = (L::of(0.0), L::of(1.0));
@@ -173,6 +183,11 @@ impl<S> Integrator<'_, S> {
                 let scratch = &mut *tally.scratch;
                 scene.begin(&rays, from_camera, reach, scratch);
                 let mut evals = zero;
+                // The lanes' steps before this march (tally.steps is summed per
+                // pixel), so that this march's are the difference.
+                let before = tally.steps;
+                let mut packet_steps = 0u64;
+                let started = L::count(active);
                 let mut walk = st.start(o);
                 let mut t = zero;
                 for _ in 0..self.settings.max_steps {
@@ -183,7 +198,7 @@ impl<S> Integrator<'_, S> {
                     let at = Probe { p: walk.point(&st, o, d), dir: d, t, active, leaving };
                     let (dist, nearest, n) = scene.nearest(&at, scratch);
                     tally.steps += L::select(active, one, zero);
-                    tally.counters.lane_slots += L::LANES as u64;
+                    packet_steps += 1;
                     evals += L::select(active, L::of(n as f64), zero);
                     let step = walk.advance(&st, d, dist, t_max, active);
                     active = active & !step.hit;
@@ -198,6 +213,14 @@ impl<S> Integrator<'_, S> {
                 // steps.
                 active = active & visit.within(t);
                 tally.counters.sdf_evals += evals.sum() as u64;
+                let slots = packet_steps * L::LANES as u64;
+                tally.counters.lane_slots += slots;
+                let occupancy = &mut tally.counters.occupancy[kind as usize];
+                occupancy.marches += 1;
+                occupancy.lanes += L::LANES as u64;
+                occupancy.started += started;
+                occupancy.steps += (tally.steps - before).sum() as u64;
+                occupancy.lane_slots += slots;
                 tally.counters.rays_at_step_limit += L::count(active);
                 (t, active)
             },

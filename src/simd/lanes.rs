@@ -262,6 +262,12 @@ macro_rules! lanes_impl {
             fn mask_lane(m: Self::Mask, i: usize) -> bool {
                 m.0[i] != 0
             }
+            /// The lanes are −1 where set: the count is their negated sum,
+            /// a vector reduction rather than a test of each lane.
+            #[inline(always)]
+            fn count(m: Self::Mask) -> u64 {
+                -m.0.iter().fold(0 as $m, |a, &b| a + b) as u64
+            }
             #[inline(always)]
             fn mask_from_fn(mut f: impl FnMut(usize) -> bool) -> Self::Mask {
                 LaneMask(lanewise(|i| -(f(i) as $m)))
