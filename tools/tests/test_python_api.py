@@ -86,6 +86,12 @@ def test_every_scene_renders(path):
     assert info["objects"] == len(scene) == sum(info["kinds"].values())
     r = sphere.render(scene, width=24, height=14, threads=1)
     assert np.isfinite(r.rgb).all() and r.stats["primary_rays"] >= 24 * 14
+    # Packet lanes by kind of march: each kind starts with one lane per ray
+    # of its kind, and the kinds' steps are all the steps.
+    kinds = r.stats["occupancy"]
+    for kind, rays in [("camera", "primary_rays"), ("shadow", "shadow_rays"), ("reflection", "reflection_rays")]:
+        assert kinds[kind]["started"] == r.stats[rays], (kind, kinds)
+    assert sum(k["steps"] for k in kinds.values()) == r.stats["steps"]
 
 
 def test_sdf_of_a_sphere_is_its_distance():
