@@ -64,13 +64,9 @@ pub struct Counters {
     pub reflection_rays: u64,
     /// March steps of all rays.
     pub steps: u64,
-    /// Lanes of the packet steps (a packet step of L lanes counts L, active
-    /// or not; the scalar engines' packets have one lane, so for them this
-    /// equals `steps`). `steps` over this
-    /// is the lanes' occupancy: what packet divergence costs.
-    pub lane_slots: u64,
-    /// `steps` and `lane_slots` by kind of march (indexed by [`RayKind`]),
-    /// with how full each march's packet was when it began.
+    /// Steps and lane slots by kind of march (indexed by [`RayKind`]), with
+    /// how full each march's packet was when it began; summed, see
+    /// [`lane_slots`](Self::lane_slots).
     pub occupancy: [Occupancy; 3],
     /// Evaluations of one object's SDF (a step over k objects counts k; a
     /// normal counts 6).
@@ -93,6 +89,14 @@ impl Counters {
     pub fn rays(&self) -> u64 {
         self.primary_rays + self.shadow_rays + self.reflection_rays
     }
+
+    /// Lanes of the packet steps of every kind of march (a packet step of L
+    /// lanes counts L, active or not; the scalar engines' packets have one
+    /// lane, so for them this equals `steps`). `steps` over this is the
+    /// lanes' occupancy: what packet divergence costs.
+    pub fn lane_slots(&self) -> u64 {
+        self.occupancy.iter().map(|o| o.lane_slots).sum()
+    }
 }
 
 impl AddAssign for Counters {
@@ -101,7 +105,6 @@ impl AddAssign for Counters {
         self.shadow_rays += o.shadow_rays;
         self.reflection_rays += o.reflection_rays;
         self.steps += o.steps;
-        self.lane_slots += o.lane_slots;
         for (a, b) in self.occupancy.iter_mut().zip(o.occupancy) {
             *a += b;
         }
@@ -132,6 +135,7 @@ impl Stats {
     pub fn report(&self, pixels: u64) -> String {
         let c = &self.counters;
         let rays = c.rays();
+        let lane_slots = c.lane_slots();
         let per = |a: u64, b: u64| if b == 0 { 0.0 } else { a as f64 / b as f64 };
         let secs = self.wall_time.as_secs_f64();
         format!(
@@ -150,12 +154,12 @@ impl Stats {
             r = c.reflection_rays,
             steps = c.steps,
             spr = per(c.steps, rays),
-            occupancy = if c.lane_slots == 0 {
+            occupancy = if lane_slots == 0 {
                 String::new()
             } else {
-                format!(", packet lanes {:.1}% busy", 100.0 * per(c.steps, c.lane_slots))
+                format!(", packet lanes {:.1}% busy", 100.0 * per(c.steps, lane_slots))
             },
-            kinds = if c.lane_slots == 0 || c.lane_slots == c.steps {
+            kinds = if lane_slots == 0 || lane_slots == c.steps {
                 String::new()
             } else {
                 let kind = |k: RayKind| {
@@ -165,7 +169,7 @@ impl Stats {
                         k.name(),
                         100.0 * per(o.steps, o.lane_slots),
                         100.0 * per(o.started, o.lanes),
-                        100.0 * per(o.lane_slots, c.lane_slots),
+                        100.0 * per(o.lane_slots, lane_slots),
                     )
                 };
                 format!("\npacket lanes by march: {}", RayKind::ALL.map(kind).join("; "))
@@ -185,6 +189,7 @@ impl Stats {
     /// packet step ran); `flops` is null unless counted.
     pub fn to_json(&self, pixels: u64) -> serde_json::Value {
         let c = &self.counters;
+        let lane_slots = c.lane_slots();
         serde_json::json!({
             "wall_time": self.wall_time.as_secs_f64(),
             "prepare_time": self.prepare_time.as_secs_f64(),
@@ -195,8 +200,8 @@ impl Stats {
             "shadow_rays": c.shadow_rays,
             "reflection_rays": c.reflection_rays,
             "steps": c.steps,
-            "lane_slots": c.lane_slots,
-            "lane_occupancy": if c.lane_slots == 0 { None } else { Some(c.steps as f64 / c.lane_slots as f64) },
+            "lane_slots": lane_slots,
+            "lane_occupancy": if lane_slots == 0 { None } else { Some(c.steps as f64 / lane_slots as f64) },
             "occupancy": RayKind::ALL.iter().map(|&k| {
                 let o = &c.occupancy[k as usize];
                 (k.name().to_string(), serde_json::json!({

@@ -144,7 +144,7 @@ fn engines_render_the_baselines_image_to_the_bit() {
 /// What is wrong with the packet occupancy of counters `c` (nothing: empty):
 /// each kind of march starts with as many live lanes as rays of its kind
 /// were traced, has at most as many as its packets' lanes, and the kinds'
-/// steps and lane slots add up to the totals.
+/// steps add up to the total.
 fn occupancy_slips(what: &str, c: &Counters) -> Vec<String> {
     let mut slips = Vec::new();
     let [camera, shadow, reflection] = c.occupancy;
@@ -152,8 +152,7 @@ fn occupancy_slips(what: &str, c: &Counters) -> Vec<String> {
         slips.push(format!("{what}: marches started with other lanes than rays traced: {c:?}"));
     }
     let o = c.occupancy;
-    if o.iter().map(|k| k.steps).sum::<u64>() != c.steps || o.iter().map(|k| k.lane_slots).sum::<u64>() != c.lane_slots
-    {
+    if o.iter().map(|k| k.steps).sum::<u64>() != c.steps {
         slips.push(format!("{what}: the kinds of march do not add up to the totals: {c:?}"));
     }
     if o.iter().any(|k| k.started > k.lanes || k.steps > k.lane_slots) {

@@ -213,14 +213,12 @@ impl<S> Integrator<'_, S> {
                 // steps.
                 active = active & visit.within(t);
                 tally.counters.sdf_evals += evals.sum() as u64;
-                let slots = packet_steps * L::LANES as u64;
-                tally.counters.lane_slots += slots;
                 let occupancy = &mut tally.counters.occupancy[kind as usize];
                 occupancy.marches += 1;
                 occupancy.lanes += L::LANES as u64;
                 occupancy.started += started;
                 occupancy.steps += (tally.steps - before).sum() as u64;
-                occupancy.lane_slots += slots;
+                occupancy.lane_slots += packet_steps * L::LANES as u64;
                 tally.counters.rays_at_step_limit += L::count(active);
                 (t, active)
             },
