@@ -305,6 +305,10 @@ pub trait Scalar: Real<Mask = bool> + Packet + PartialOrd {
     fn is_finite(self) -> bool;
 }
 
+/// The widest packet (16 f32 lanes of AVX-512): room for the lanes of any
+/// [`Packet`] (see [`Packet::store`]).
+pub const MAX_LANES: usize = 16;
+
 /// A [`Real`] as the integrator sees it: `LANES` numbers side by side, one
 /// per ray, with access to each lane. The SIMD lanes of `simd::lanes` are
 /// packets of 4 to 16 rays; a scalar (`f64`, `f32`, the flop counter) is a

@@ -3,7 +3,7 @@
 
 use super::{Integrator, March, SceneDistance, Tally};
 use crate::film::Pixel;
-use crate::real::{Mask, Packet};
+use crate::real::{MAX_LANES, Mask, Packet};
 use crate::simd::isa;
 use crate::stats::Counters;
 use crate::vector::Vec3;
@@ -75,19 +75,27 @@ impl<S> Integrator<'_, S> {
             }
             let (m, normal) = aov.expect("set above");
             let mean = sum * L::of(1.0 / (n * n) as f64);
-            for i in (0..L::LANES).filter(|&i| L::mask_lane(live, i)) {
-                let hit = L::mask_lane(m.hit, i);
+            // Each packet's lanes are stored once, then read one by one: a
+            // lane taken from a vector register at a time went through the
+            // stack for every value and every lane, a store to load that the
+            // processor cannot forward (a tenth of scene0's time, `perf`).
+            let [r, g, b, depth, nx, ny, nz, id, steps, stalls] =
+                [mean.x, mean.y, mean.z, m.t, normal.x, normal.y, normal.z, m.id, tally.steps, tally.stalls].map(|v| {
+                    let mut lanes = [0.0; MAX_LANES];
+                    v.store(&mut lanes);
+                    lanes
+                });
+            let lanes = |mask| -> [bool; MAX_LANES] { std::array::from_fn(|i| i < L::LANES && L::mask_lane(mask, i)) };
+            let (filled, hits) = (lanes(live), lanes(m.hit));
+            for i in (0..L::LANES).filter(|&i| filled[i]) {
+                let hit = hits[i];
                 out[dy(i) * width + x0 + dx(i)] = Pixel {
-                    rgb: [mean.x.lane(i) as f32, mean.y.lane(i) as f32, mean.z.lane(i) as f32],
-                    depth: if hit { m.t.lane(i) as f32 } else { f32::INFINITY },
-                    normal: if hit {
-                        [normal.x.lane(i) as f32, normal.y.lane(i) as f32, normal.z.lane(i) as f32]
-                    } else {
-                        [0.0; 3]
-                    },
-                    object_id: if hit { m.id.lane(i) as f32 } else { Pixel::MISS_ID },
-                    steps: tally.steps.lane(i) as f32,
-                    stalls: tally.stalls.lane(i) as f32,
+                    rgb: [r[i] as f32, g[i] as f32, b[i] as f32],
+                    depth: if hit { depth[i] as f32 } else { f32::INFINITY },
+                    normal: if hit { [nx[i] as f32, ny[i] as f32, nz[i] as f32] } else { [0.0; 3] },
+                    object_id: if hit { id[i] as f32 } else { Pixel::MISS_ID },
+                    steps: steps[i] as f32,
+                    stalls: stalls[i] as f32,
                 };
             }
             tally.counters.steps += tally.steps.sum() as u64;

@@ -301,6 +301,22 @@ macro_rules! lanes_impl {
                 }
                 v[0] as f64
             }
+            /// Halving folds, as [`min_lane`](Self::min_lane): a lane at a
+            /// time went through the stack for each. The integrator sums
+            /// counts (steps, evaluations), whole numbers that any order adds
+            /// exactly (in f64, where f32 lanes could round a large total).
+            #[inline(always)]
+            fn sum(self) -> f64 {
+                let mut v = self.0.map(|x| x as f64);
+                let mut n = N;
+                while n > 1 {
+                    n /= 2;
+                    for i in 0..n {
+                        v[i] += v[i + n];
+                    }
+                }
+                v[0] as f64
+            }
         }
 
         impl<const N: usize, const I: u8> Lanes<$t, N, I> {

@@ -42,7 +42,7 @@ use crate::film::Film;
 use crate::instance::Instance;
 use crate::integrator::{Integrator, OFFSET_EPSILONS, Probe, Rays, SceneDistance};
 use crate::planes::{HalfSpace, PlaneTree};
-use crate::real::{Constant, Packet};
+use crate::real::{Constant, MAX_LANES, Packet};
 use crate::scene::Scene;
 use crate::sdf::Shape;
 use crate::settings::Settings;
@@ -121,9 +121,6 @@ where
         Precision::F64 => isa::band_f64(isa, &integrator, y0, width, out),
     })
 }
-
-/// The widest packet (16 f32 lanes of AVX-512).
-const MAX_LANES: usize = 16;
 
 /// Most planes that packets test one by one for candidates; more go into
 /// a [`PlaneTree`].
