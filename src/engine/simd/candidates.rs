@@ -54,6 +54,9 @@ pub(crate) struct Candidates {
     pub(super) leads: [f64; MAX_LANES],
     /// Steps of the current march so far.
     pub(super) step: u32,
+    /// Whether the march's steps take each candidate plane's distance along
+    /// the rays (bounded steps; see [`Bounded`](super::bounded::Bounded)).
+    pub(super) along_rays: bool,
 }
 
 /// What exact culling knows of a candidate during a march: per lane, a
