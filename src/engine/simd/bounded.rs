@@ -79,11 +79,11 @@ impl Culler for Bounded<'_> {
         let scene = self.scene;
         let cull = Some(scene.margin + reach);
         let rays = &Rays { t_max: self.walled(rays), ..*rays };
-        scene.fill(rays, cull, self.steps && scene.planes.is_some(), c);
-        // Not after an over-relaxed step: its check (do the two points'
+        // Not with over-relaxed steps: their check (do the two points'
         // unbounding spheres overlap?) needs distances, not lengths along
         // the rays.
-        c.along_rays = self.steps && scene.relaxation <= 1.0;
+        let along = self.steps && scene.relaxation <= 1.0;
+        scene.fill(rays, cull, self.steps && scene.planes.is_some(), along, c);
         if c.list.iter().any(|c: &Candidate| !c.lipschitz) {
             // A distance estimator that is not 1-Lipschitz (the Mandelbulb's)
             // is not a distance: where a ray hits
@@ -92,8 +92,7 @@ impl Culler for Bounded<'_> {
             // that can reach one is not culled (nor are steps shortened),
             // so that it steps exactly as without culling and renders the
             // same image.
-            scene.fill(rays, None, false, c);
-            c.along_rays = false;
+            scene.fill(rays, None, false, false, c);
         }
     }
 
@@ -147,7 +146,9 @@ impl Culler for Bounded<'_> {
                 continue;
             }
             let mut d = scene.objects[cand.object as usize].distance(p);
-            if let (true, Some(n)) = (c.along_rays, &scene.plane_normals[cand.object as usize]) {
+            if cand.along
+                && let Some(n) = &scene.plane_normals[cand.object as usize]
+            {
                 // A plane's distance is affine along a ray: a ray at height
                 // d > 0 that nears it by `approach` per unit of t meets it
                 // after d / approach, and one that does not near it never
