@@ -3,7 +3,7 @@
 //! every engine, never met by the scenes in `scenes/`, met on purpose far
 //! from the origin with a tiny epsilon in f32.
 
-use sphere::engine::{self, Precision};
+use sphere::engine::{self, Culling, Precision};
 use sphere::{RenderOptions, Scene, Settings, render};
 use std::path::PathBuf;
 
@@ -89,21 +89,46 @@ fn far_from_the_origin_f32_stalls_without_the_epsilon_floor() {
 /// the hit epsilon lowered to 1e-7, below the spacing of floats at the
 /// scene's distances. With an absolute epsilon most camera rays stall (at
 /// 320x180: 38,142 of 57,600 pixels at the step limit); with the floor none.
+/// Exact culling marches as the SPHERE tracer did (every step the scene's
+/// distance). Bounded steps, the default, go to a plane in one step along
+/// the ray, so the rays that crept toward the ground in ever smaller steps
+/// no longer stall there: fewer pixels reach the limit.
 #[test]
 fn the_showcase_stalls_at_a_tiny_absolute_epsilon_in_f32_only() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/showcase.json");
     let scene = Scene::load(&path).unwrap();
     let floored = Settings { width: 64, height: 36, spp: 1, epsilon: 1e-7, ..scene.settings.clone() };
     let absolute = Settings { stepping: sphere::stepping::Stepping::PLAIN, ..floored.clone() };
-    let f32 = counters(&scene, &absolute, "simd", Precision::F32);
-    let f64 = counters(&scene, &absolute, "simd", Precision::F64);
-    let fixed = counters(&scene, &floored, "simd", Precision::F32);
+    let exact = |settings: &Settings, precision| {
+        let options =
+            RenderOptions { engine: "simd".into(), precision, culling: Culling::Exact, ..RenderOptions::default() };
+        render(&scene, settings, &options, &|_| {}).unwrap().stats.counters
+    };
+    let f32 = exact(&absolute, Precision::F32);
+    let f64 = exact(&absolute, Precision::F64);
+    let fixed = exact(&floored, Precision::F32);
+    let bounded = counters(&scene, &absolute, "simd", Precision::F32);
+    let bounded_fixed = counters(&scene, &floored, "simd", Precision::F32);
     println!(
-        "absolute: f32 {} stalls, {} pixels at the limit; f64 {}; floor: f32 {}",
-        f32.stalls, f32.pixels_at_step_limit, f64.stalls, fixed.stalls
+        "absolute: f32 {} stalls, {} pixels at the limit; f64 {}; floor: f32 {}; bounded steps: f32 {} stalls, {} pixels at the limit, with the floor {}",
+        f32.stalls,
+        f32.pixels_at_step_limit,
+        f64.stalls,
+        fixed.stalls,
+        bounded.stalls,
+        bounded.pixels_at_step_limit,
+        bounded_fixed.stalls
     );
     assert!(f32.pixels_at_step_limit > 64 * 36 / 4, "{} pixels at the step limit", f32.pixels_at_step_limit);
     assert!(f32.stalls > 0);
     assert_eq!(f64.stalls, 0);
     assert_eq!(fixed.stalls, 0);
+    assert!(bounded.stalls > 0, "bounded steps stall on the curved objects");
+    assert!(
+        bounded.pixels_at_step_limit < f32.pixels_at_step_limit,
+        "bounded steps: {} pixels at the step limit, exact {}",
+        bounded.pixels_at_step_limit,
+        f32.pixels_at_step_limit
+    );
+    assert_eq!(bounded_fixed.stalls, 0);
 }

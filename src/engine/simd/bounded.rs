@@ -11,6 +11,11 @@ use crate::real::{Mask, Packet};
 use crate::settings::{Settings, Shadows};
 use crate::vector::Vec3;
 
+/// What a plane's distance is scaled by, along a ray that does not near it:
+/// any positive height becomes a length beyond every march (and +∞ where
+/// it overflows, in f32), zero and negative heights stay hits.
+const NEVER: f64 = 1e30;
+
 /// The bounded-culling strategy over a prepared scene.
 pub(crate) struct Bounded<'p> {
     scene: &'p Prepared,
@@ -18,11 +23,15 @@ pub(crate) struct Bounded<'p> {
     /// shadows (see [`SceneDistance::nearest`] below), where only the
     /// candidates are culled.
     steps: bool,
+    /// Half the hit epsilon: a step toward a plane lands this far above it,
+    /// inside the band where marches stop (see `nearest`).
+    band: f64,
 }
 
 impl<'p> Bounded<'p> {
     pub(crate) fn new(scene: &'p Prepared, settings: &Settings) -> Self {
-        Bounded { scene, steps: !matches!(settings.shadows, Shadows::Soft { .. }) }
+        let steps = !matches!(settings.shadows, Shadows::Soft { .. });
+        Bounded { scene, steps, band: 0.5 * settings.epsilon }
     }
 
     /// Per lane, how far a ray of `rays` can march: to its `t_max`, or to
@@ -74,7 +83,11 @@ impl Culler for Bounded<'_> {
         let scene = self.scene;
         let cull = Some(scene.margin + reach);
         let rays = &Rays { t_max: self.walled(rays), ..*rays };
-        scene.fill(rays, cull, self.steps && scene.planes.is_some(), c);
+        // Not with over-relaxed steps: their check (do the two points'
+        // unbounding spheres overlap?) needs distances, not lengths along
+        // the rays.
+        let along = self.steps && scene.relaxation <= 1.0;
+        scene.fill(rays, cull, self.steps && scene.planes.is_some(), along, c);
         if c.list.iter().any(|c: &Candidate| !c.lipschitz) {
             // A distance estimator that is not 1-Lipschitz (the Mandelbulb's)
             // is not a distance: where a ray hits
@@ -83,7 +96,7 @@ impl Culler for Bounded<'_> {
             // that can reach one is not culled (nor are steps shortened),
             // so that it steps exactly as without culling and renders the
             // same image.
-            scene.fill(rays, None, false, c);
+            scene.fill(rays, None, false, false, c);
         }
     }
 
@@ -102,7 +115,7 @@ impl Culler for Bounded<'_> {
     /// be ω times the distance, and so is the reach.
     #[inline(always)]
     fn nearest<L: Packet>(&self, at: &Probe<L>, c: &mut Candidates) -> (L, L, u32) {
-        let Probe { p, t, active, leaving, .. } = *at;
+        let Probe { p, dir, t, active, leaving } = *at;
         let scene = self.scene;
         let bounded = self.steps;
         let mut near = Nearest::<L>::new();
@@ -137,6 +150,28 @@ impl Culler for Bounded<'_> {
                 continue;
             }
             let mut d = scene.objects[cand.object as usize].distance(p);
+            if cand.along
+                && let Some(n) = &scene.plane_normals[cand.object as usize]
+            {
+                // A plane's distance is affine along a ray: a ray at height
+                // d > 0 that nears it by `approach` per unit of t meets it
+                // after d / approach, and one that does not near it never
+                // does. So the step toward a plane is that length, not d: a
+                // ray at a grazing angle reaches the ground in one step
+                // instead of hundreds (the ground was four fifths of scene0's
+                // steps). The step lands half an epsilon above the plane,
+                // inside the band where marches stop, as a march that crept
+                // down to it would have: landing on the plane itself moved
+                // the hits (and the shadow rays that start from them) by
+                // half an epsilon, enough to flip samples on shadow edges
+                // (soft_shadows' interior PSNR fell 0.6 dB against the
+                // reference). Within the band (d ≤ ε) it stays a hit.
+                let approach = -dir.dot(Vec3::new(L::constant(n[0]), L::constant(n[1]), L::constant(n[2])));
+                let nears = approach.gt(L::of(0.0));
+                let scale = L::select(nears, L::of(1.0) / L::select(nears, approach, L::of(1.0)), L::of(NEVER));
+                let band = L::of(self.band);
+                d = L::select(d.gt(band + band), (d - band) * scale, d);
+            }
             if bounded {
                 // Each lane leaves the convex object it starts on (if any):
                 // its distance there is tiny at first and would only make

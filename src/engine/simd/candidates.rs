@@ -20,6 +20,9 @@ pub(super) struct Candidate {
     /// [`PlaneTree`](crate::planes::PlaneTree)), where its lanes' entries are in
     /// [`Candidates::entries`] (`NO_ENTRIES` for none).
     pub(super) entries: u32,
+    /// For a plane with bounded steps, that a step toward it is its length
+    /// along each ray (see [`Bounded`](super::bounded::Bounded)).
+    pub(super) along: bool,
 }
 
 pub(super) const NO_ENTRIES: u32 = u32::MAX;
@@ -176,9 +179,18 @@ impl Prepared {
     /// `None`), or those whose bound some ray of `rays` passes within the
     /// margin `cull` of, in the order a step evaluates them. `with_entries`:
     /// keep each lane's entry of every candidate plane (bounded steps in a
-    /// scene of many planes).
+    /// scene of many planes). `along`: steps toward candidate planes are
+    /// their lengths along the rays ([`Candidate::along`]; never when every
+    /// object is a candidate).
     #[inline(always)]
-    pub(super) fn fill<L: Packet>(&self, rays: &Rays<L>, cull: Option<f64>, with_entries: bool, c: &mut Candidates) {
+    pub(super) fn fill<L: Packet>(
+        &self,
+        rays: &Rays<L>,
+        cull: Option<f64>,
+        with_entries: bool,
+        along: bool,
+        c: &mut Candidates,
+    ) {
         c.list.clear();
         c.entries.clear();
         let mut planes_beyond = f64::INFINITY;
@@ -188,6 +200,7 @@ impl Prepared {
                 span: Span::ALWAYS,
                 object,
                 lipschitz: self.lipschitz[object as usize],
+                along: false,
             })),
             Some(margin) => {
                 let mut consider = inlined(
@@ -205,7 +218,9 @@ impl Prepared {
                             enter.store(&mut lanes);
                             c.entries.push(lanes);
                         }
-                        c.list.push(Candidate { span, object, lipschitz: self.lipschitz[object as usize], entries });
+                        let lipschitz = self.lipschitz[object as usize];
+                        let along = along && bound.is_plane();
+                        c.list.push(Candidate { span, object, lipschitz, entries, along });
                         true
                     },
                 );

@@ -26,7 +26,7 @@ impl Culler for Exact<'_> {
     #[inline(always)]
     fn begin<L: Packet>(&self, rays: &Rays<L>, _reach: f64, c: &mut Candidates) {
         let scene = self.scene;
-        scene.fill(rays, Some(scene.margin), false, c);
+        scene.fill(rays, Some(scene.margin), false, false, c);
         c.start(scene.objects.len());
         // Each record starts from the candidate's bound at the rays'
         // origins, so that a candidate far along the rays is skipped by
@@ -142,7 +142,13 @@ impl Culler for Exact<'_> {
                     |object: u32| {
                         if !c.is_candidate(object) && self.may_be_nearer(object, p, reach(), active) {
                             let lipschitz = scene.lipschitz[object as usize];
-                            c.promote(Candidate { span: Span::ALWAYS, object, lipschitz, entries: NO_ENTRIES });
+                            c.promote(Candidate {
+                                span: Span::ALWAYS,
+                                object,
+                                lipschitz,
+                                entries: NO_ENTRIES,
+                                along: false,
+                            });
                             upper.set(upper.get().min(self.upper_distance(object, p)));
                         }
                     },

@@ -139,6 +139,10 @@ pub(crate) struct Prepared {
     /// Per object, whether its SDF is 1-Lipschitz (see
     /// [`Candidate`](candidates::Candidate)).
     lipschitz: Vec<bool>,
+    /// Per object, a plane's unit normal in the world frame (the gradient of
+    /// its distance), `None` for the other shapes: bounded steps take a
+    /// plane's distance along each ray (see [`Bounded`]).
+    plane_normals: Vec<Option<[Constant; 3]>>,
     /// Per object, whether it is convex: a ray leaving its surface outward
     /// never meets it again (see [`Bounded::leaving`]).
     convex: Vec<bool>,
@@ -216,6 +220,10 @@ impl Prepared {
             bounds,
             lipschitz: objects.iter().map(|o| o.shape.is_lipschitz()).collect(),
             convex: objects.iter().map(|o| o.shape.is_convex()).collect(),
+            plane_normals: objects
+                .iter()
+                .map(|o| o.constant_gradient().map(|g| g.to_array().map(Constant::new)))
+                .collect(),
             // The SDF at the centre bounds the distance from above only for
             // a true distance with a centre.
             centre_distance: objects
