@@ -29,15 +29,20 @@ pub struct Isa(Kind);
 
 /// Lanes of a packet of `lane_bytes`-byte numbers (4: f32, 8: f64) on `kind`.
 const fn packet_lanes(kind: Kind, lane_bytes: usize) -> usize {
-    let vector_bytes = match kind {
-        Kind::Avx512 => 64,
-        Kind::Avx2 => 32,
-        Kind::Portable => 16,
-    };
-    // One native vector per packet, in both precisions: docs/engines.md
-    // says why two (to hide the latency of the step-to-step dependency)
-    // measured slower.
-    vector_bytes / lane_bytes
+    match kind {
+        // One native vector per packet: 16 f32 or 8 f64 lanes (docs/engines.md
+        // says why two measured slower).
+        Kind::Avx512 => 64 / lane_bytes,
+        // Eight lanes in both precisions: f32 in one vector, f64 in two. A
+        // march is a chain of dependent steps (the point, its distance, the
+        // next point), and with four f64 lanes that latency was exposed:
+        // eight ran course scene0 1.24x as fast (bench96 1.08x, team 03's
+        // all.json 1.04x); sixteen f32 lanes in two vectors were no faster
+        // (scene0 1.05x, bench96 1.00x, all.json 0.90x). docs/benchmarks.md,
+        // session 23.
+        Kind::Avx2 => 8,
+        Kind::Portable => 16 / lane_bytes,
+    }
 }
 
 impl Isa {
