@@ -8,8 +8,11 @@ use sphere::{RenderOptions, Scene, Settings, render};
 use std::path::PathBuf;
 
 fn counters(scene: &Scene, settings: &Settings, engine: &str, precision: Precision) -> sphere::stats::Counters {
-    let options = RenderOptions { engine: engine.into(), precision, ..RenderOptions::default() };
-    render(scene, settings, &options, &|_| {}).unwrap().stats.counters
+    counters_with(scene, settings, &RenderOptions { engine: engine.into(), precision, ..RenderOptions::default() })
+}
+
+fn counters_with(scene: &Scene, settings: &Settings, options: &RenderOptions) -> sphere::stats::Counters {
+    render(scene, settings, options, &|_| {}).unwrap().stats.counters
 }
 
 #[test]
@@ -102,7 +105,7 @@ fn the_showcase_stalls_at_a_tiny_absolute_epsilon_in_f32_only() {
     let exact = |settings: &Settings, precision| {
         let options =
             RenderOptions { engine: "simd".into(), precision, culling: Culling::Exact, ..RenderOptions::default() };
-        render(&scene, settings, &options, &|_| {}).unwrap().stats.counters
+        counters_with(&scene, settings, &options)
     };
     let f32 = exact(&absolute, Precision::F32);
     let f64 = exact(&absolute, Precision::F64);
