@@ -1,15 +1,16 @@
 #!/usr/bin/env python3
-"""Times whole `sphere render` processes, as a user times them, for one binary or two side by side.
+"""Times whole `sphere render` processes, as a user times them, for one binary or several side by side.
 
-    python3 tools/ab_process.py [--rounds N] BINARY_A [BINARY_B] -- SCENE [render options...]
+    python3 tools/ab_process.py [--rounds N] BINARY_A [BINARY_B ...] -- SCENE [render options...]
     python3 tools/ab_process.py [--rounds N] --peer "COMMAND" [--peer-cwd DIR] BINARY -- SCENE [options...]
 
 Each round runs every binary once (the order alternating), from spawn to exit, and records the process's wall time,
 its CPU time (user + system) and its peak resident memory (the kernel's ru_maxrss, from wait4). Where the binary
 writes --stats-json with the phases (load_time, prepare_time, wall_time, write_time), the medians of those are
 printed too, and "outside the bands" is the share of the process spent anywhere but rendering bands (start-up,
-loading, preparing, writing). With two binaries, the median of the per-round ratios A/B of the wall times (above 1:
-B is faster) is printed with its range.
+loading, preparing, writing). With two or more binaries, for each after the first (B, C, ...) the median of the
+per-round ratios A/B of the wall times (above 1: B is faster) is printed with its range and a 95% bootstrap interval
+of the median (2,000 resamples of the rounds, fixed seed).
 
 With --peer, A is another program, run as the user gives it (split like a shell line, no shell; in --peer-cwd if
 given), for example the C++ SPHERE tracer's `./examples/sphere_miniapp --scenes=0 --dim=2000,1000` from its build
@@ -20,6 +21,7 @@ folder: its wall time, CPU time and peak memory are measured the same way, and A
 import argparse
 import json
 import os
+import random
 import shlex
 import statistics
 import subprocess
@@ -82,14 +84,12 @@ def main() -> int:
     parser.add_argument("--rounds", type=int, default=9, help="rounds (default 9)")
     parser.add_argument("--peer", help="another program's command line, timed as A against the one sphere binary")
     parser.add_argument("--peer-cwd", help="the folder to run the peer in")
-    parser.add_argument("binaries", nargs="+", help="one or two sphere binaries")
+    parser.add_argument("binaries", nargs="+", help="sphere binaries (the first is A, the others are timed against it)")
     if "--" not in sys.argv:
         parser.error("give the render's arguments after --: SCENE [options]")
     split = sys.argv.index("--")
     args = parser.parse_args(sys.argv[1:split])
     render_args = sys.argv[split + 1 :]
-    if len(args.binaries) > 2:
-        parser.error("one or two binaries")
     if args.peer and len(args.binaries) != 1:
         parser.error("with --peer, give one sphere binary")
     if "-o" not in render_args and "--output" not in render_args:
@@ -107,16 +107,26 @@ def main() -> int:
                     rows[k].append(spawn(peer, args.peer_cwd, "the peer "))
                 else:
                     rows[k].append(run_once(names[k], render_args, Path(tmp)))
-    for name, binary, own in zip(["A", "B"], names, rows):
-        print(describe(f"{name} {binary}", own))
-    if len(names) == 2:
-        a, b = rows
-        ratios = sorted(x["wall"] / y["wall"] for x, y in zip(a, b))
+    letters = [chr(ord("A") + k) if k < 26 else f"#{k + 1}" for k in range(len(names))]
+    for letter, binary, own in zip(letters, names, rows):
+        print(describe(f"{letter} {binary}", own))
+    for letter, own in zip(letters[1:], rows[1:]):
+        ratios = sorted(x["wall"] / y["wall"] for x, y in zip(rows[0], own))
+        low, high = bootstrap_median(ratios)
         print(
-            f"A/B process time: median {statistics.median(ratios):.3f} "
-            f"(range {ratios[0]:.3f}..{ratios[-1]:.3f}, {len(ratios)} rounds; above 1: B is faster)"
+            f"A/{letter} process time: median {statistics.median(ratios):.3f} "
+            f"(range {ratios[0]:.3f}..{ratios[-1]:.3f}, 95% interval {low:.3f}..{high:.3f}, {len(ratios)} rounds; "
+            f"above 1: {letter} is faster)"
         )
     return 0
+
+
+def bootstrap_median(values: list[float], resamples: int = 2000) -> tuple[float, float]:
+    """A 95% percentile-bootstrap interval of the median of `values` (a fixed seed: the same rounds, the same
+    interval)."""
+    rng = random.Random(25)
+    medians = sorted(statistics.median(rng.choices(values, k=len(values))) for _ in range(resamples))
+    return medians[int(0.025 * resamples)], medians[int(0.975 * resamples) - 1]
 
 
 if __name__ == "__main__":

@@ -29,6 +29,24 @@ def test_two_binaries_side_by_side(sphere_bin, tmp_path: Path):
     assert out.exists() and out.read_bytes().startswith(b"P6\n64 32\n255\n")
 
 
+def test_several_binaries_each_against_the_first(sphere_bin, tmp_path: Path):
+    out = tmp_path / "o.ppm"
+    scene = REPO / "scenes" / "sphere.json"
+    b = str(sphere_bin)
+    r = run("--rounds", "4", b, b, b, "--", str(scene), "--size", "32x16", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert [line[:2] for line in lines[:3]] == ["A ", "B ", "C "], r.stdout
+    for line, letter in zip(lines[3:], "BC"):
+        assert line.startswith(f"A/{letter} process time: median "), r.stdout
+        assert "95% interval " in line and "4 rounds" in line and f"above 1: {letter} is faster" in line, line
+        # The interval holds the median (a resampled median lies within the values' range).
+        median = float(line.split("median ")[1].split()[0])
+        low, high = (float(x) for x in line.split("95% interval ")[1].split(",")[0].split(".."))
+        assert low <= median <= high, line
+    assert len(lines) == 5, r.stdout
+
+
 def test_a_failing_render_is_reported(sphere_bin, tmp_path: Path):
     r = run(str(sphere_bin), "--", str(tmp_path / "missing.json"), "-o", str(tmp_path / "o.ppm"))
     assert r.returncode != 0
