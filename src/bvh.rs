@@ -7,9 +7,15 @@
 //! box skips everything under it, so a query costs about the logarithm of
 //! the object count plus the objects actually reached.
 //!
-//! Built once per render by median splits along the widest axis of the
-//! centres; leaves hold up to [`Bvh::LEAF`] objects. Traversal uses a
-//! fixed-size stack: the render loop allocates nothing.
+//! Built once per render, top down, by the surface area heuristic: a node's
+//! objects are split where the two sides' box areas, each times its object
+//! count, sum least (a packet's rays meet a box about in proportion to its
+//! area), over 16 bins of the centres along each axis; leaves hold up to
+//! [`Bvh::LEAF`] objects. Median splits of the widest axis, the first
+//! build, let boxes straddle the gaps between clusters of objects: the
+//! area split made course bench96 1.12x as fast and 10,000 generated
+//! objects 1.22x (docs/benchmarks.md). Traversal uses a fixed-size stack:
+//! the render loop allocates nothing.
 
 use glam::DVec3;
 
@@ -53,44 +59,37 @@ impl Bvh {
     pub const LEAF: usize = 4;
 
     /// Builds the hierarchy over balls given as (item, centre, radius).
-    pub fn build(balls: &[(u32, DVec3, f64)]) -> Bvh {
+    pub fn build(balls: &[Ball]) -> Bvh {
         let mut bvh = Bvh { nodes: Vec::with_capacity(2 * balls.len() / Self::LEAF + 1), items: Vec::new() };
         if balls.is_empty() {
             return bvh;
         }
-        let mut work: Vec<(u32, DVec3, f64)> = balls.to_vec();
+        let mut work: Vec<Ball> = balls.to_vec();
         bvh.nodes.push(Node { bounds: Aabb::EMPTY, start: 0, count: 0 });
-        bvh.split(0, &mut work, 0);
+        bvh.split(0, &mut work, 0, 0);
         bvh.items = work.iter().map(|b| b.0).collect();
         bvh
     }
 
-    /// Fills node `at` with the balls `part` (which start at `offset` in the
-    /// final item order), splitting it while it holds more than a leaf.
-    fn split(&mut self, at: usize, part: &mut [(u32, DVec3, f64)], offset: usize) {
+    /// Fills node `at` (at `depth` below the root) with the balls `part`
+    /// (which start at `offset` in the final item order), splitting it
+    /// while it holds more than a leaf.
+    fn split(&mut self, at: usize, part: &mut [Ball], offset: usize, depth: usize) {
         let bounds = part.iter().fold(Aabb::EMPTY, |b, &(_, c, r)| b.union(Aabb::of_ball(c, r)));
         if part.len() <= Self::LEAF {
             self.nodes[at] = Node { bounds, start: offset as u32, count: part.len() as u32 };
             return;
         }
-        let centres = part.iter().fold(Aabb::EMPTY, |b, &(_, c, _)| b.union(Aabb::of_ball(c, 0.0)));
-        let extent = centres.hi - centres.lo;
-        let axis = if extent.x >= extent.y && extent.x >= extent.z {
-            0
-        } else if extent.y >= extent.z {
-            1
-        } else {
-            2
-        };
-        let mid = part.len() / 2;
-        part.select_nth_unstable_by(mid, |a, b| a.1[axis].total_cmp(&b.1[axis]));
+        // Past `SAH_DEPTH` levels (clusters within clusters: each split may
+        // peel off a few objects), median splits bound the depth.
+        let mid = if depth < SAH_DEPTH { sah_split(part) } else { None }.unwrap_or_else(|| median_split(part));
         let first = self.nodes.len();
         self.nodes[at] = Node { bounds, start: first as u32, count: 0 };
         self.nodes.push(Node { bounds: Aabb::EMPTY, start: 0, count: 0 });
         self.nodes.push(Node { bounds: Aabb::EMPTY, start: 0, count: 0 });
         let (left, right) = part.split_at_mut(mid);
-        self.split(first, left, offset);
-        self.split(first + 1, right, offset + mid);
+        self.split(first, left, offset, depth + 1);
+        self.split(first + 1, right, offset + mid, depth + 1);
     }
 
     /// Calls `leaf` with every item under a box that `reaches` accepts
@@ -110,6 +109,98 @@ impl Bvh {
     }
 }
 
+/// An object as the build sees it: (item, centre, radius).
+type Ball = (u32, DVec3, f64);
+
+/// Levels split by area; deeper ones are split at the median (see
+/// [`Bvh::split`]), so that the depth stays within the traversal's stack.
+const SAH_DEPTH: usize = 32;
+
+/// Splits `part` at its middle along the widest axis of its centres; returns
+/// the size of the first half.
+fn median_split(part: &mut [Ball]) -> usize {
+    let centres = part.iter().fold(Aabb::EMPTY, |b, &(_, c, _)| b.union(Aabb::of_ball(c, 0.0)));
+    let axis = widest(centres.hi - centres.lo);
+    let mid = part.len() / 2;
+    part.select_nth_unstable_by(mid, |a, b| a.1[axis].total_cmp(&b.1[axis]));
+    mid
+}
+
+fn widest(extent: DVec3) -> usize {
+    if extent.x >= extent.y && extent.x >= extent.z {
+        0
+    } else if extent.y >= extent.z {
+        1
+    } else {
+        2
+    }
+}
+
+/// Which of `bins` equal slices of `centres` along `axis` holds `c`.
+fn bin_of(c: DVec3, centres: &Aabb, axis: usize, bins: usize) -> usize {
+    let at = (c[axis] - centres.lo[axis]) / (centres.hi[axis] - centres.lo[axis]);
+    ((at * bins as f64) as usize).min(bins - 1)
+}
+
+/// Half the surface area of a box (0 for an empty one).
+fn half_area(b: &Aabb) -> f64 {
+    let e = (b.hi - b.lo).max(DVec3::ZERO);
+    e.x * e.y + e.y * e.z + e.z * e.x
+}
+
+/// The binned surface-area split of `part`: the plane, among `BINS - 1`
+/// along each axis of the centres' box, that minimizes the summed area
+/// times object count of the two sides. Partitions `part` and returns the
+/// size of the first side, or `None` if every centre is in one bin.
+fn sah_split(part: &mut [Ball]) -> Option<usize> {
+    const BINS: usize = 16;
+    let centres = part.iter().fold(Aabb::EMPTY, |b, &(_, c, _)| b.union(Aabb::of_ball(c, 0.0)));
+    let extent = centres.hi - centres.lo;
+    let mut best: Option<(f64, usize, usize)> = None;
+    for axis in 0..3 {
+        if extent[axis] <= 0.0 {
+            continue;
+        }
+        let mut boxes = [Aabb::EMPTY; BINS];
+        let mut counts = [0usize; BINS];
+        for &(_, c, r) in part.iter() {
+            let i = bin_of(c, &centres, axis, BINS);
+            boxes[i] = boxes[i].union(Aabb::of_ball(c, r));
+            counts[i] += 1;
+        }
+        // Area times count of the left side for splits after bin i.
+        let mut left = [0.0; BINS];
+        let (mut b, mut n) = (Aabb::EMPTY, 0);
+        for i in 0..BINS - 1 {
+            b = b.union(boxes[i]);
+            n += counts[i];
+            left[i] = half_area(&b) * n as f64;
+        }
+        let (mut b, mut n) = (Aabb::EMPTY, 0);
+        for i in (1..BINS).rev() {
+            b = b.union(boxes[i]);
+            n += counts[i];
+            let count_left = part.len() - n;
+            if count_left == 0 || n == 0 {
+                continue;
+            }
+            let cost = left[i - 1] + half_area(&b) * n as f64;
+            if best.is_none_or(|(c, _, _)| cost < c) {
+                best = Some((cost, axis, i));
+            }
+        }
+    }
+    let (_, axis, split) = best?;
+    let mut first = 0;
+    for i in 0..part.len() {
+        if bin_of(part[i].1, &centres, axis, BINS) < split {
+            part.swap(i, first);
+            first += 1;
+        }
+    }
+    (first > 0 && first < part.len()).then_some(first)
+}
+
 impl Linked for Node {
     #[inline(always)]
     fn link(&self) -> (u32, u32) {
@@ -125,9 +216,10 @@ pub(crate) trait Linked {
     fn link(&self) -> (u32, u32);
 }
 
-/// Depth bound of the traversal stack: median splits give a depth of
-/// log2(n / leaf size) + 1, far below this for any scene that fits in
-/// memory.
+/// Depth bound of the traversal stack (which holds at most one node more
+/// than the tree is deep): area splits for [`SAH_DEPTH`] levels, then
+/// median splits, which add log2(n / leaf size) + 1, far below this for any
+/// scene that fits in memory.
 const STACK: usize = 64;
 
 /// Calls `leaf` with every item under a node that `accept` takes (and all
@@ -201,6 +293,36 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Two clusters, 90 objects and 10 far away: the median split put 40 of
+    /// the first with the 10 under one box as wide as the scene; the area
+    /// split gives each cluster a box of its own.
+    #[test]
+    fn area_splits_keep_clusters_apart() {
+        let mut b = balls(100, 3);
+        for (i, ball) in b.iter_mut().enumerate() {
+            ball.1 = ball.1 * 0.1 + if i < 90 { DVec3::ZERO } else { DVec3::splat(1000.0) };
+            ball.2 = 0.1;
+        }
+        let bvh = Bvh::build(&b);
+        let root = bvh.nodes[0];
+        assert_eq!(root.count, 0, "the root is split");
+        for child in [root.start, root.start + 1] {
+            let e = bvh.nodes[child as usize].bounds;
+            assert!((e.hi - e.lo).max_element() < 20.0, "child {child} spans {:?}", e.hi - e.lo);
+        }
+    }
+
+    /// Centres at x = 2^i: each area split peels off a few objects, and the
+    /// median splits below [`SAH_DEPTH`] keep the depth within the stack.
+    #[test]
+    fn depth_stays_within_the_stack() {
+        let b: Vec<Ball> = (0..400u32).map(|i| (i, DVec3::new(2f64.powi(i as i32), 0.0, 0.0), 0.5)).collect();
+        let bvh = Bvh::build(&b);
+        let mut seen = vec![0; b.len()];
+        bvh.visit(|_| true, |i| seen[i as usize] += 1);
+        assert!(seen.iter().all(|&s| s == 1));
     }
 
     /// A query visits exactly the balls whose box it accepts, here those

@@ -283,8 +283,13 @@ impl Prepared {
                     },
                 );
                 // Nearest entry first: a step evaluates the list up to the
-                // first object it cannot reach.
-                c.list.sort_unstable_by(|a, b| a.span.enter.wide().total_cmp(&b.span.enter.wide()));
+                // first object it cannot reach. Equal entries (rays that
+                // start inside several bounds) go in object order, so the
+                // list, and with it the image, does not depend on the order
+                // the hierarchy visits its leaves in.
+                c.list.sort_unstable_by(|a, b| {
+                    a.span.enter.wide().total_cmp(&b.span.enter.wide()).then(a.object.cmp(&b.object))
+                });
             }
         }
         c.planes_beyond = planes_beyond;
