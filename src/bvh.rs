@@ -12,10 +12,9 @@
 //! count, sum least (a packet's rays meet a box about in proportion to its
 //! area), over 16 bins of the centres along each axis; leaves hold up to
 //! [`Bvh::LEAF`] objects. Median splits of the widest axis, the first
-//! build, let boxes straddle the gaps between clusters of objects: the
-//! area split made course bench96 1.12x as fast and 10,000 generated
-//! objects 1.22x (docs/benchmarks.md). Traversal uses a fixed-size stack:
-//! the render loop allocates nothing.
+//! build, let boxes straddle the gaps between clusters of objects (what
+//! the change measured: docs/benchmarks.md, "The hierarchy split by area").
+//! Traversal uses a fixed-size stack: the render loop allocates nothing.
 
 use glam::DVec3;
 
@@ -82,7 +81,9 @@ impl Bvh {
         }
         // Past `SAH_DEPTH` levels (clusters within clusters: each split may
         // peel off a few objects), median splits bound the depth.
-        let mid = if depth < SAH_DEPTH { sah_split(part) } else { None }.unwrap_or_else(|| median_split(part));
+        let centres = part.iter().fold(Aabb::EMPTY, |b, &(_, c, _)| b.union(Aabb::of_ball(c, 0.0)));
+        let mid = if depth < SAH_DEPTH { sah_split(part, &centres) } else { None }
+            .unwrap_or_else(|| median_split(part, &centres));
         let first = self.nodes.len();
         self.nodes[at] = Node { bounds, start: first as u32, count: 0 };
         self.nodes.push(Node { bounds: Aabb::EMPTY, start: 0, count: 0 });
@@ -116,10 +117,9 @@ type Ball = (u32, DVec3, f64);
 /// [`Bvh::split`]), so that the depth stays within the traversal's stack.
 const SAH_DEPTH: usize = 32;
 
-/// Splits `part` at its middle along the widest axis of its centres; returns
-/// the size of the first half.
-fn median_split(part: &mut [Ball]) -> usize {
-    let centres = part.iter().fold(Aabb::EMPTY, |b, &(_, c, _)| b.union(Aabb::of_ball(c, 0.0)));
+/// Splits `part` at its middle along the widest axis of its `centres`' box;
+/// returns the size of the first half.
+fn median_split(part: &mut [Ball], centres: &Aabb) -> usize {
     let axis = widest(centres.hi - centres.lo);
     let mid = part.len() / 2;
     part.select_nth_unstable_by(mid, |a, b| a.1[axis].total_cmp(&b.1[axis]));
@@ -152,9 +152,9 @@ fn half_area(b: &Aabb) -> f64 {
 /// along each axis of the centres' box, that minimizes the summed area
 /// times object count of the two sides. Partitions `part` and returns the
 /// size of the first side, or `None` if every centre is in one bin.
-fn sah_split(part: &mut [Ball]) -> Option<usize> {
+/// `centres` is the box of the centres.
+fn sah_split(part: &mut [Ball], centres: &Aabb) -> Option<usize> {
     const BINS: usize = 16;
-    let centres = part.iter().fold(Aabb::EMPTY, |b, &(_, c, _)| b.union(Aabb::of_ball(c, 0.0)));
     let extent = centres.hi - centres.lo;
     let mut best: Option<(f64, usize, usize)> = None;
     for axis in 0..3 {
@@ -164,7 +164,7 @@ fn sah_split(part: &mut [Ball]) -> Option<usize> {
         let mut boxes = [Aabb::EMPTY; BINS];
         let mut counts = [0usize; BINS];
         for &(_, c, r) in part.iter() {
-            let i = bin_of(c, &centres, axis, BINS);
+            let i = bin_of(c, centres, axis, BINS);
             boxes[i] = boxes[i].union(Aabb::of_ball(c, r));
             counts[i] += 1;
         }
@@ -193,7 +193,7 @@ fn sah_split(part: &mut [Ball]) -> Option<usize> {
     let (_, axis, split) = best?;
     let mut first = 0;
     for i in 0..part.len() {
-        if bin_of(part[i].1, &centres, axis, BINS) < split {
+        if bin_of(part[i].1, centres, axis, BINS) < split {
             part.swap(i, first);
             first += 1;
         }
@@ -323,6 +323,43 @@ mod tests {
         let mut seen = vec![0; b.len()];
         bvh.visit(|_| true, |i| seen[i as usize] += 1);
         assert!(seen.iter().all(|&s| s == 1));
+    }
+
+    /// Centres at ±2^i: each area split peels off a few of the farthest,
+    /// from one end or the other, so the chain of what is left runs down
+    /// through left and right children alike. From [`SAH_DEPTH`] levels
+    /// down, every split must be at the median, which holds only if both
+    /// child calls pass the depth on (a wrong depth on either side lets
+    /// that side peel on).
+    #[test]
+    fn splits_past_the_area_depth_are_at_the_median() {
+        let b: Vec<Ball> = (0..400u32)
+            .map(|i| {
+                let x = 2f64.powi((i / 2) as i32);
+                (i, DVec3::new(if i % 2 == 0 { x } else { -x }, 0.0, 0.0), 0.5)
+            })
+            .collect();
+        let bvh = Bvh::build(&b);
+        fn size(bvh: &Bvh, at: u32) -> u32 {
+            let node = bvh.nodes[at as usize];
+            if node.count > 0 { node.count } else { size(bvh, node.start) + size(bvh, node.start + 1) }
+        }
+        // Inner nodes at or past the area depth, as left and as right children.
+        let mut deep = [0; 2];
+        let mut stack = vec![(0u32, 0usize, 0usize)];
+        while let Some((at, depth, side)) = stack.pop() {
+            let node = bvh.nodes[at as usize];
+            if node.count > 0 {
+                continue;
+            }
+            if depth >= SAH_DEPTH {
+                deep[side] += 1;
+                let (left, all) = (size(&bvh, node.start), size(&bvh, at));
+                assert_eq!(left, all / 2, "node {at} at depth {depth} split {left} of {all}");
+            }
+            stack.extend([(node.start, depth + 1, 0), (node.start + 1, depth + 1, 1)]);
+        }
+        assert!(deep.iter().all(|&d| d > 0), "inner nodes past the area depth, left and right: {deep:?}");
     }
 
     /// A query visits exactly the balls whose box it accepts, here those
