@@ -57,9 +57,15 @@ impl<'p> Bounded<'p> {
         let slack = L::of(scene.slack);
         for w in &scene.walls {
             let n = Vec3::new(L::constant(w[0]), L::constant(w[1]), L::constant(w[2]));
-            let h = rays.o.dot(n) - L::constant(w[3]) + slack;
             let a = -rays.d.dot(n);
-            let nearer = h.gt(zero) & a.gt(zero) & (h * approach).lt(height * a);
+            let toward = a.gt(zero);
+            // A wall no lane heads toward ends no segment (about half of
+            // them, for a packet inside a room): its height is not needed.
+            if !toward.any() {
+                continue;
+            }
+            let h = rays.o.dot(n) - L::constant(w[3]) + slack;
+            let nearer = h.gt(zero) & toward & (h * approach).lt(height * a);
             height = L::select(nearer, h, height);
             approach = L::select(nearer, a, approach);
         }

@@ -168,9 +168,10 @@ impl<L: Packet> Slabs<L> {
         let m = DVec3::splat(margin);
         let t1 = (Vec3::<L>::of(b.lo - m) - rays.o).mul_elem(self.inv);
         let t2 = (Vec3::<L>::of(b.hi + m) - rays.o).mul_elem(self.inv);
-        let near = t1.x.min(t2.x).max(t1.y.min(t2.y)).max(t1.z.min(t2.z));
-        let far = t1.x.max(t2.x).min(t1.y.max(t2.y)).min(t1.z.max(t2.z));
-        (rays.active & near.le(far) & far.ge(L::of(0.0)) & near.le(rays.t_max)).any()
+        // The slabs' overlap, clipped to [0, t_max]: one compare.
+        let near = t1.x.min(t2.x).max(t1.y.min(t2.y)).max(t1.z.min(t2.z)).max(L::of(0.0));
+        let far = t1.x.max(t2.x).min(t1.y.max(t2.y)).min(t1.z.max(t2.z)).min(rays.t_max);
+        (rays.active & near.le(far)).any()
     }
 }
 
