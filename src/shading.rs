@@ -128,5 +128,10 @@ mod tests {
         assert_eq!(falloff(Falloff::None, 4.0), 1.0);
         assert_eq!(falloff(Falloff::Linear, 4.0), 0.25);
         assert!((falloff(Falloff::Quadratic, 2.0) - 1.0 / (16.0 * std::f64::consts::PI)).abs() < 1e-15);
+        // Not only at r = 2, where r · r = r + r (cargo-mutants' `*` → `+`
+        // in the quadratic falloff passed every test): 1 / (4π · 9) at r = 3,
+        // 1 / π at r = 1/2.
+        assert!((falloff(Falloff::Quadratic, 3.0) - 1.0 / (36.0 * std::f64::consts::PI)).abs() < 1e-15);
+        assert!((falloff(Falloff::Quadratic, 0.5) - 1.0 / std::f64::consts::PI).abs() < 1e-15);
     }
 }
