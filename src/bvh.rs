@@ -325,7 +325,7 @@ mod tests {
         assert!(seen.iter().all(|&s| s == 1));
     }
 
-    /// Centres at ±2^i: each area split peels off a few of the farthest,
+    /// Centres at ±2^k (k = 0..199, one on each side): each area split peels off a few of the farthest,
     /// from one end or the other, so the chain of what is left runs down
     /// through left and right children alike. From [`SAH_DEPTH`] levels
     /// down, every split must be at the median, which holds only if both
