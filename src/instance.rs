@@ -103,6 +103,15 @@ impl<S: Sdf> Instance<S> {
     }
 }
 
+impl Instance<crate::sdf::Shape> {
+    /// [`Shape::lies_behind_tangent_plane`](crate::sdf::Shape::lies_behind_tangent_plane)
+    /// at the world point `p`.
+    pub fn lies_behind_tangent_plane(&self, p: DVec3) -> bool {
+        let q = p - self.position;
+        self.shape.lies_behind_tangent_plane(self.to_local.map_or(q, |m| m * q))
+    }
+}
+
 /// One row of a rotation matrix times `q`.
 #[inline(always)]
 fn row<R: Real>(q: Vec3<R>, r: &Constants<3>) -> R {

@@ -81,11 +81,13 @@ pub trait SceneDistance<L: Packet>: Sync {
     fn object(&self, id: usize, p: Vec3<L>) -> L;
 
     /// Per lane, the object that shadow and reflection rays from a hit on
-    /// `id` may leave out of their distances, or −1: an engine whose steps
-    /// skip what they cannot reach may leave out the convex object a ray
-    /// leaves. The default leaves out nothing.
+    /// `id` at `p` may leave out of their distances, or −1: an engine whose
+    /// steps skip what they cannot reach may leave out the object a ray
+    /// leaves where it lies behind its tangent plane
+    /// ([`Shape::lies_behind_tangent_plane`](crate::sdf::Shape::lies_behind_tangent_plane)).
+    /// The default leaves out nothing.
     #[inline(always)]
-    fn leaving(&self, _id: L, _hit: L::Mask) -> L {
+    fn leaving(&self, _id: L, _hit: L::Mask, _p: Vec3<L>) -> L {
         L::of(-1.0)
     }
 }

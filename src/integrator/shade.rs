@@ -103,7 +103,7 @@ impl<S> Integrator<'_, S> {
         // Specialized, a zero specular term (and its power) is left out.
         let specular = (s.specular != 0.0 || !self.specialize).then(|| L::of(s.specular));
         // The same object for every light's shadow ray.
-        let leaving = self.distance.leaving(id, hit);
+        let leaving = self.distance.leaving(id, hit, p);
         for &(light_pos, emission) in &self.lights {
             let to_light = Vec3::of(light_pos) - p;
             let r = to_light.length();
@@ -181,7 +181,7 @@ impl<S> Integrator<'_, S> {
                 tally.counters.reflection_rays += L::count(active);
                 o = lifted;
                 d = d.reflect(n);
-                leaving = self.distance.leaving(m.id, hit);
+                leaving = self.distance.leaving(m.id, hit, p);
             } else {
                 active = L::mask_from_fn(|_| false);
             }

@@ -121,6 +121,20 @@ impl Shape {
         matches!(self, Shape::Sphere(_) | Shape::Plane(_) | Shape::Box(_) | Shape::Cone(_) | Shape::Octahedron(_))
     }
 
+    /// Whether the shape lies behind the plane tangent to it at the surface
+    /// point nearest `p` (local frame, `p` on or near the surface): a ray
+    /// that leaves the surface there outward never meets it again, and
+    /// culling leaves it out of such a ray's distances. Everywhere on a
+    /// convex shape; on the torus's outer half
+    /// ([`Torus::lies_behind_tangent_plane`]); nowhere on the box frame and
+    /// the Mandelbulb.
+    pub fn lies_behind_tangent_plane(&self, p: glam::DVec3) -> bool {
+        match self {
+            Shape::Torus(t) => t.lies_behind_tangent_plane(p),
+            _ => self.is_convex(),
+        }
+    }
+
     /// Radius of a ball around the local origin outside of which the SDF
     /// is at least the distance to that ball (what culling needs of a
     /// bound), or `None` for the unbounded plane. For the exact shapes it is

@@ -179,7 +179,8 @@ impl Culler for Bounded<'_> {
                 d = L::select(d.gt(band + band), (d - band) * scale, d);
             }
             if bounded {
-                // Each lane leaves the convex object it starts on (if any):
+                // Each lane leaves the object it starts on where that lies
+                // behind its tangent plane (see `leaving`):
                 // its distance there is tiny at first and would only make
                 // the first steps tiny (a shadow or reflection ray took most
                 // of its steps climbing away from it), and the ray cannot
@@ -195,26 +196,33 @@ impl Culler for Bounded<'_> {
         (near.best, near.id, near.evaluated)
     }
 
-    /// Per lane, the object a shadow or reflection ray from a hit leaves, if
-    /// bounded steps may leave it out (see `nearest`); −1 for
+    /// Per lane, the object a shadow or reflection ray from a hit at `p`
+    /// leaves, if bounded steps may leave it out (see `nearest`); −1 for
     /// none.
     ///
-    /// A convex object lies on one side of the plane tangent to it at the
-    /// hit, and these rays start off the surface and move away from that
-    /// plane (a reflection has r·n = −d·n > 0; shadow rays go only to lights
-    /// with n·l > 0, specialized, and a light behind the surface adds
-    /// nothing anyway): they cannot meet it again. Only with bounded steps,
-    /// whose steps already differ from the unculled march's; the estimated
-    /// normal at an edge of a box is a blend of the faces' normals, still
-    /// a normal of a plane the box lies behind.
+    /// Where an object lies behind the plane tangent to it at the hit
+    /// (everywhere on a convex one, on the outer half of a torus:
+    /// [`Shape::lies_behind_tangent_plane`](crate::sdf::Shape::lies_behind_tangent_plane)),
+    /// these rays start off the surface and move away from that plane (a
+    /// reflection has r·n = −d·n > 0; shadow rays go only to lights with
+    /// n·l > 0, specialized, and a light behind the surface adds nothing
+    /// anyway): they cannot meet it again. Only with bounded steps, whose
+    /// steps already differ from the unculled march's; the estimated normal
+    /// at an edge of a box is a blend of the faces' normals, still a normal
+    /// of a plane the box lies behind.
     #[inline(always)]
-    fn leaving<L: Packet>(&self, id: L, hit: L::Mask) -> L {
+    fn leaving<L: Packet>(&self, id: L, hit: L::Mask, p: Vec3<L>) -> L {
         if !self.steps {
             return L::of(-1.0);
         }
         L::from_fn(|i| {
             let object = id.lane(i);
-            if L::mask_lane(hit, i) && self.scene.convex[object as usize] { object } else { -1.0 }
+            let at = || glam::DVec3::new(p.x.lane(i), p.y.lane(i), p.z.lane(i));
+            if L::mask_lane(hit, i) && self.scene.objects[object as usize].lies_behind_tangent_plane(at()) {
+                object
+            } else {
+                -1.0
+            }
         })
     }
 }

@@ -143,9 +143,6 @@ pub(crate) struct Prepared {
     /// its distance), `None` for the other shapes: bounded steps take a
     /// plane's distance along each ray (see [`Bounded`]).
     plane_normals: Vec<Option<[Constant; 3]>>,
-    /// Per object, whether it is convex: a ray leaving its surface outward
-    /// never meets it again (see [`Bounded::leaving`]).
-    convex: Vec<bool>,
     /// Per object, its SDF at its position (+∞ where that bounds nothing:
     /// the Mandelbulb, planes): see [`Exact::upper_distance`].
     centre_distance: Vec<f64>,
@@ -219,7 +216,6 @@ impl Prepared {
             relaxation: stepping.relaxation.max(stepping.for_shadows(settings.shadows).relaxation),
             bounds,
             lipschitz: objects.iter().map(|o| o.shape.is_lipschitz()).collect(),
-            convex: objects.iter().map(|o| o.shape.is_convex()).collect(),
             plane_normals: objects
                 .iter()
                 .map(|o| o.constant_gradient().map(|g| g.to_array().map(Constant::new)))
@@ -288,7 +284,7 @@ pub(crate) trait Culler: Sync {
 
     /// As [`SceneDistance::leaving`].
     #[inline(always)]
-    fn leaving<L: Packet>(&self, _id: L, _hit: L::Mask) -> L {
+    fn leaving<L: Packet>(&self, _id: L, _hit: L::Mask, _p: Vec3<L>) -> L {
         L::of(-1.0)
     }
 }
@@ -333,8 +329,8 @@ impl<L: Packet, C: Culler> SceneDistance<L> for Culled<C> {
     }
 
     #[inline(always)]
-    fn leaving(&self, id: L, hit: L::Mask) -> L {
-        self.0.leaving(id, hit)
+    fn leaving(&self, id: L, hit: L::Mask, p: Vec3<L>) -> L {
+        self.0.leaving(id, hit, p)
     }
 }
 
