@@ -71,7 +71,7 @@ mod tests {
     }
 
     /// The first point along the ray from `o` in direction `d` (unit) where
-    /// the torus's distance falls below `eps`, sphere traced in f64, if any
+    /// the torus's distance falls below 1e-9, sphere traced in f64, if any
     /// before `t_max`.
     fn hit(s: &Torus, o: DVec3, d: DVec3, t_max: f64) -> Option<f64> {
         let mut t = 0.0;

@@ -226,3 +226,65 @@ impl Culler for Bounded<'_> {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::Culling;
+    use crate::scene::Scene;
+    use glam::DVec3;
+
+    /// Which object a ray from a hit at `p` on `id` leaves out, in f64 (one lane).
+    fn left(scene: &Scene, settings: &Settings, id: usize, hit: bool, p: DVec3) -> f64 {
+        let prepared = Prepared::new(scene, settings, Culling::Bounded, true);
+        Bounded::new(&prepared, settings).leaving::<f64>(id as f64, hit, Vec3::<f64>::of(p))
+    }
+
+    /// A torus (placed and rotated), a box frame and a sphere: the sphere is
+    /// left out wherever a ray leaves it, the torus only from the outer half
+    /// of its tube (not near its rim, nor from the inner half), the box frame
+    /// never; nothing from a lane that did not hit, and nothing with soft
+    /// shadows (whose steps are not bounded).
+    #[test]
+    fn rays_leave_out_what_lies_behind_their_tangent_plane() {
+        let scene = Scene::from_json(
+            r#"{"camera": {"fov": 40, "position": {"x": 0, "y": 0, "z": -10}, "rotation": {"x": 0, "y": 0, "z": 0}},
+                "pointlight": {"position": {"x": 0, "y": 10, "z": 0}, "emission": {"x": 1, "y": 1, "z": 1}},
+                "objects": [
+                  {"kind": "torus", "position": {"x": 3, "y": 5, "z": -2}, "rotation": {"x": 30, "y": 50, "z": 70},
+                   "reflection": 0.5, "shininess": 1, "color": {"x": 1, "y": 1, "z": 1}, "params": {"r1": 2, "r2": 0.5}},
+                  {"kind": "boxframe", "position": {"x": -4, "y": 0, "z": 0}, "rotation": {"x": 0, "y": 0, "z": 0},
+                   "reflection": 0.5, "shininess": 1, "color": {"x": 1, "y": 1, "z": 1},
+                   "params": {"extents": {"x": 1, "y": 1, "z": 1}, "thickness": 0.1}},
+                  {"kind": "sphere", "position": {"x": 0, "y": -3, "z": 0}, "rotation": {"x": 0, "y": 0, "z": 0},
+                   "reflection": 0.5, "shininess": 1, "color": {"x": 1, "y": 1, "z": 1}, "params": {"radius": 1}}
+                ]}"#,
+            "leaving.json",
+        )
+        .unwrap();
+        let settings = scene.settings.clone();
+        let prepared = Prepared::new(&scene, &settings, Culling::Bounded, true);
+        let torus = &prepared.objects[0];
+        let to_local = torus.to_local.expect("rotated");
+        // A point of the tube at angle `alpha` round it (0: the outer equator), in the world.
+        let tube = |alpha: f64| {
+            let local = DVec3::new(2.0 + 0.5 * alpha.to_radians().cos(), 0.5 * alpha.to_radians().sin(), 0.0);
+            torus.position + to_local.transpose() * local
+        };
+        for (alpha, leaves) in [(0.0, true), (60.0, true), (-80.0, true), (88.0, false), (120.0, false), (180.0, false)]
+        {
+            let p = tube(alpha);
+            assert!(torus.distance(Vec3::<f64>::of(p)).abs() < 1e-12, "{p} is on the torus");
+            let expected = if leaves { 0.0 } else { -1.0 };
+            assert_eq!(left(&scene, &settings, 0, true, p), expected, "torus at {alpha}° round the tube");
+        }
+        // On a bar of the box frame: a ray leaving it can meet the other bars.
+        assert_eq!(left(&scene, &settings, 1, true, DVec3::new(-4.0, 1.0, 1.0)), -1.0, "box frame");
+        let on_sphere = DVec3::new(0.0, -2.0, 0.0);
+        assert_eq!(left(&scene, &settings, 2, true, on_sphere), 2.0, "sphere");
+        assert_eq!(left(&scene, &settings, 2, false, on_sphere), -1.0, "a lane that did not hit");
+        let soft = Settings { shadows: Shadows::Soft { k: 8.0 }, ..settings.clone() };
+        assert_eq!(left(&scene, &soft, 2, true, on_sphere), -1.0, "soft shadows");
+        assert_eq!(left(&scene, &soft, 0, true, tube(0.0)), -1.0, "soft shadows, torus");
+    }
+}
