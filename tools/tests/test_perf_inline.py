@@ -1,5 +1,6 @@
 """tools/perf_inline.py: perf samples of a render attributed to the renderer's inlined call chains."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -31,7 +32,8 @@ def record(sphere_bin: Path, tmp_path: Path) -> Path:
 
 def rows(stdout: str) -> list[tuple[float, str]]:
     lines = stdout.splitlines()
-    assert lines[0].endswith(" samples of " + lines[0].split(" samples of ")[1]), stdout
+    # The header: how many samples of which binary.
+    assert re.match(r"^\d+ samples of \S+", lines[0]), stdout
     return [(float(line.split("%")[0]), line.split("%", 1)[1].strip()) for line in lines[1:]]
 
 
