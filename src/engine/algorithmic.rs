@@ -116,6 +116,7 @@ impl<R: Scalar> CachedScene<R> {
 
 impl<R: Scalar> SceneDistance<R> for CachedScene<R> {
     type Scratch = Cache<R>;
+    type Penumbra = Self;
 
     fn scratch(&self) -> Cache<R> {
         Cache::empty()

@@ -89,6 +89,7 @@ impl<R: Real> ObjectList<R> {
 impl<R: Scalar> SceneDistance<R> for ObjectList<R> {
     /// The baseline remembers nothing between steps.
     type Scratch = ();
+    type Penumbra = Self;
 
     fn scratch(&self) {}
 

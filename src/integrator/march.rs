@@ -110,7 +110,7 @@ impl<S> Integrator<'_, S> {
         let kind = if from_camera { RayKind::Camera } else { RayKind::Reflection };
         let segment = Segment { rays, leaving, from_camera, reach: 0.0, stepping: &self.stepping, kind };
         let mut first = FirstHit { max_t, id: L::of(-1.0), hit: L::mask_from_fn(|_| false) };
-        let (t, at_limit) = self.walk(&segment, &mut first, tally);
+        let (t, at_limit) = self.walk(&self.distance, &segment, &mut first, tally);
         March { t, id: first.id, hit: first.hit, at_limit }
     }
 
@@ -153,16 +153,21 @@ impl<S> Integrator<'_, S> {
             kind: RayKind::Shadow,
         };
         let mut light = Light { dist, k: k.map(L::of), vis: L::of(1.0) };
-        self.walk(&segment, &mut light, tally);
+        match k.and_then(|_| self.distance.penumbra(&rays, reach)) {
+            Some(exact) => self.walk(&exact, &segment, &mut light, tally),
+            None => self.walk(&self.distance, &segment, &mut light, tally),
+        };
         light.vis
     }
 
-    /// The one march loop: steps the segment's rays by its rule until each
-    /// lane hits, leaves `visit`'s range or runs out of steps, and returns
-    /// where each lane stopped and which ran out of steps.
+    /// The one march loop: steps the segment's rays by its rule, with the
+    /// distances of `scene` (the engine's, or its [`penumbra`](SceneDistance::penumbra)
+    /// one), until each lane hits, leaves `visit`'s range or runs out of
+    /// steps, and returns where each lane stopped and which ran out of steps.
     #[inline(never)]
-    fn walk<L: Packet, V: Visit<L>>(
+    fn walk<L: Packet, V: Visit<L>, D: SceneDistance<L, Scratch = S::Scratch>>(
         &self,
+        scene: &D,
         seg: &Segment<L>,
         visit: &mut V,
         tally: &mut Tally<L, S::Scratch>,
@@ -179,7 +184,6 @@ impl<S> Integrator<'_, S> {
                 let Rays { o, d, t_max, mut active } = rays;
                 let st = Stepper::<L>::new(stepping, self.settings.epsilon);
                 let (zero, one) = (L::of(0.0), L::of(1.0));
-                let scene = &self.distance;
                 let scratch = &mut *tally.scratch;
                 scene.begin(&rays, from_camera, reach, scratch);
                 let mut evals = zero;
@@ -242,6 +246,7 @@ mod tests {
 
     impl SceneDistance<f64> for Parallel {
         type Scratch = ();
+        type Penumbra = Self;
         fn scratch(&self) {}
         fn begin(&self, _: &Rays<f64>, _: bool, _: f64, _: &mut ()) {}
         fn nearest(&self, _: &Probe<f64>, _: &mut ()) -> (f64, f64, u32) {

@@ -80,6 +80,20 @@ pub trait SceneDistance<L: Packet>: Sync {
     /// The distance to object `id` alone, on every lane.
     fn object(&self, id: usize, p: Vec3<L>) -> L;
 
+    /// The scene distance soft shadow rays march with, where it is another
+    /// one ([`penumbra`](Self::penumbra)).
+    type Penumbra: SceneDistance<L, Scratch = Self::Scratch>;
+
+    /// The scene distance that the soft shadow rays `rays` march with
+    /// instead of this one, if any (they need the distance of everything
+    /// within `reach` of their segments): a penumbra samples the distance
+    /// at every step, so an engine may march them with other distances than
+    /// camera rays. The default: none, this one.
+    #[inline(always)]
+    fn penumbra(&self, _rays: &Rays<L>, _reach: f64) -> Option<Self::Penumbra> {
+        None
+    }
+
     /// Per lane, the object that shadow and reflection rays from a hit on
     /// `id` at `p` may leave out of their distances, or −1: an engine whose
     /// steps skip what they cannot reach may leave out the object a ray

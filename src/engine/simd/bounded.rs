@@ -4,7 +4,9 @@
 //! are then bounded by what they can meet rather than by the distance to
 //! everything: longer (never into an object), so marches take fewer.
 
+use super::bounds::Slabs;
 use super::candidates::{Candidate, Candidates, NO_ENTRIES};
+use super::exact::Exact;
 use super::{Culler, Nearest, Prepared};
 use crate::integrator::{Probe, Rays};
 use crate::real::{Mask, Packet};
@@ -16,6 +18,11 @@ use crate::vector::Vec3;
 /// it overflows, in f32), zero and negative heights stay hits.
 const NEVER: f64 = 1e30;
 
+/// Most candidates within a soft shadow's reach for which its rays evaluate
+/// them all at every step; more, and they march with exact culling (see
+/// [`Bounded::penumbra`]).
+const PENUMBRA_CANDIDATES: usize = 32;
+
 /// The bounded-culling strategy over a prepared scene.
 pub(crate) struct Bounded<'p> {
     scene: &'p Prepared,
@@ -23,6 +30,9 @@ pub(crate) struct Bounded<'p> {
     /// shadows (see [`SceneDistance::nearest`] below), where only the
     /// candidates are culled.
     steps: bool,
+    /// Whether soft shadow rays may march with exact culling (see
+    /// [`penumbra`](Culler::penumbra)).
+    exact_penumbrae: bool,
     /// Half the hit epsilon: a step toward a plane lands this far above it,
     /// inside the band where marches stop (see `nearest`).
     band: f64,
@@ -31,7 +41,9 @@ pub(crate) struct Bounded<'p> {
 impl<'p> Bounded<'p> {
     pub(crate) fn new(scene: &'p Prepared, settings: &Settings) -> Self {
         let steps = !matches!(settings.shadows, Shadows::Soft { .. });
-        Bounded { scene, steps, band: 0.5 * settings.epsilon }
+        // A scene of few objects has no packet near more than a few.
+        let exact_penumbrae = !steps && scene.objects.len() > PENUMBRA_CANDIDATES;
+        Bounded { scene, steps, exact_penumbrae, band: 0.5 * settings.epsilon }
     }
 
     /// Per lane, how far a ray of `rays` can march: to its `t_max`, or to
@@ -76,9 +88,48 @@ impl<'p> Bounded<'p> {
     }
 }
 
-impl Culler for Bounded<'_> {
+impl<'p> Culler for Bounded<'p> {
+    type Penumbra = Exact<'p>;
+
     fn scene(&self) -> &Prepared {
         self.scene
+    }
+
+    /// Soft shadow rays that can come near many objects march with exact
+    /// culling. A penumbra is the least k·d/t over the points a shadow ray
+    /// steps to, so it darkens wherever an object passes within d < t/k:
+    /// this strategy's soft shadow rays evaluate every object within
+    /// `dist/k` of their segments (`reach`) at every step, which far from
+    /// the light is most of a scene (team 03's all.json, light 100 away,
+    /// k = 3: 2,008 SDF evaluations a pixel). Exact steps are those of
+    /// `--culling off` from the same start, and skip what a bound proves
+    /// farther than the nearest; with a few candidates their bookkeeping
+    /// costs more than it saves (bench96 and the showcase took 1.2-1.7x as
+    /// long), so only packets with more than [`PENUMBRA_CANDIDATES`] take
+    /// them.
+    #[inline(always)]
+    fn penumbra<L: Packet>(&self, rays: &Rays<L>, reach: f64) -> Option<Exact<'p>> {
+        if !self.exact_penumbrae {
+            return None;
+        }
+        let scene = self.scene;
+        let margin = scene.slack + reach;
+        let rays = &Rays { t_max: self.walled(rays), ..*rays };
+        // Counted through the hierarchy, stopping as soon as there are
+        // enough (planes count too: each is a candidate within the reach).
+        let near = std::cell::Cell::new(scene.unbounded.len());
+        let slabs = Slabs::new(rays);
+        scene.bvh.visit(
+            #[inline(always)]
+            |b| near.get() <= PENUMBRA_CANDIDATES && slabs.reach(rays, b, margin),
+            #[inline(always)]
+            |object| {
+                if scene.bounds[object as usize].span(rays, margin).is_some() {
+                    near.set(near.get() + 1);
+                }
+            },
+        );
+        (near.get() > PENUMBRA_CANDIDATES).then_some(Exact { scene })
     }
 
     /// Chooses the objects the packet `rays` evaluates: those whose bound
@@ -87,7 +138,7 @@ impl Culler for Bounded<'_> {
     #[inline(always)]
     fn begin<L: Packet>(&self, rays: &Rays<L>, reach: f64, c: &mut Candidates) {
         let scene = self.scene;
-        let cull = Some(scene.margin + reach);
+        let cull = Some(scene.slack + reach);
         let rays = &Rays { t_max: self.walled(rays), ..*rays };
         // Not with over-relaxed steps: their check (do the two points'
         // unbounding spheres overlap?) needs distances, not lengths along
@@ -286,5 +337,55 @@ mod tests {
         let soft = Settings { shadows: Shadows::Soft { k: 8.0 }, ..settings.clone() };
         assert_eq!(left(&scene, &soft, 2, true, on_sphere), -1.0, "soft shadows");
         assert_eq!(left(&scene, &soft, 0, true, tube(0.0)), -1.0, "soft shadows, torus");
+    }
+
+    /// Soft shadow rays that pass near more than [`PENUMBRA_CANDIDATES`]
+    /// objects march with exact culling; those near fewer, hard shadow rays
+    /// and scenes of few objects do not.
+    #[test]
+    fn soft_shadow_rays_near_many_objects_march_exactly() {
+        // A row of small spheres along x at y = 1, 2 apart.
+        let row = |n: usize| {
+            let spheres: Vec<String> = (0..n)
+                .map(|i| {
+                    format!(
+                        r#"{{"kind": "sphere", "position": {{"x": {}, "y": 1, "z": 0}}, "rotation": {{"x": 0, "y": 0, "z": 0}},
+                        "reflection": 0, "shininess": 1, "color": {{"x": 1, "y": 1, "z": 1}}, "params": {{"radius": 0.5}}}}"#,
+                        2 * i
+                    )
+                })
+                .collect();
+            let json = format!(
+                r#"{{"camera": {{"fov": 40, "position": {{"x": 0, "y": 5, "z": -10}}, "rotation": {{"x": 0, "y": 0, "z": 0}}}},
+                    "pointlight": {{"position": {{"x": 0, "y": 10, "z": 0}}, "emission": {{"x": 1, "y": 1, "z": 1}}}},
+                    "objects": [{}]}}"#,
+                spheres.join(",")
+            );
+            Scene::from_json(&json, "row.json").unwrap()
+        };
+        // From near the start of the row, along it (0.2 from every sphere's
+        // surface, within the reach of 0.5), or straight up, away from it.
+        let ray = |d: DVec3| Rays {
+            o: Vec3::<f64>::of(DVec3::new(-1.0, 1.0, 0.7)),
+            d: Vec3::<f64>::of(d.normalize()),
+            t_max: 200.0,
+            active: true,
+        };
+        let (along, up) = (ray(DVec3::X), ray(DVec3::Y));
+        let exactly = |n: usize, shadows: Shadows, rays: &Rays<f64>, reach: f64| {
+            let scene = row(n);
+            let settings = Settings { shadows, ..scene.settings.clone() };
+            let prepared = Prepared::new(&scene, &settings, Culling::Bounded, true);
+            Bounded::new(&prepared, &settings).penumbra(rays, reach).is_some()
+        };
+        let soft = Shadows::Soft { k: 8.0 };
+        let n = PENUMBRA_CANDIDATES + 8;
+        assert!(exactly(n, soft, &along, 0.5), "along a row of {n}");
+        assert!(!exactly(n, soft, &up, 0.5), "away from the row");
+        // Within the reach of the first seven only (x ≤ 12).
+        let short = Rays { t_max: 14.0, ..along };
+        assert!(!exactly(n, soft, &short, 0.5), "along the first seven");
+        assert!(!exactly(n, Shadows::Hard, &along, 0.5), "hard shadows");
+        assert!(!exactly(PENUMBRA_CANDIDATES, soft, &along, 0.5), "a row of {PENUMBRA_CANDIDATES}");
     }
 }

@@ -11,11 +11,14 @@ use crate::real::{Mask, Packet};
 use crate::vector::Vec3;
 
 /// The exact-culling strategy over a prepared scene.
+#[derive(Clone, Copy)]
 pub(crate) struct Exact<'p> {
     pub(super) scene: &'p Prepared,
 }
 
 impl Culler for Exact<'_> {
+    type Penumbra = Self;
+
     fn scene(&self) -> &Prepared {
         self.scene
     }
@@ -26,7 +29,7 @@ impl Culler for Exact<'_> {
     #[inline(always)]
     fn begin<L: Packet>(&self, rays: &Rays<L>, _reach: f64, c: &mut Candidates) {
         let scene = self.scene;
-        scene.fill(rays, Some(scene.margin), false, false, c);
+        scene.fill(rays, Some(scene.exact_margin), false, false, c);
         c.start(scene.objects.len());
         // Each record starts from the candidate's bound at the rays'
         // origins, so that a candidate far along the rays is skipped by
@@ -71,7 +74,7 @@ impl Culler for Exact<'_> {
         let slack = L::of(scene.slack);
         // Every lane is at least this far from the bounds of the objects
         // that are not candidates, and from those it is outside the span of.
-        let beyond = scene.margin - scene.slack;
+        let beyond = scene.exact_margin - scene.slack;
         c.step += 1;
         let step = c.step;
         let mut near = Nearest::<L>::new();

@@ -158,10 +158,10 @@ pub(crate) struct Prepared {
     /// [`crate::planes::walls`]): normal and offset. A packet's segments end
     /// where each ray first meets one of them ([`Bounded::walled`]).
     walls: Vec<[Constant; 4]>,
-    /// How far from a bound a ray must pass for the object to be left out
-    /// of the packet's candidates: the slack, and for exact culling
-    /// [`exact_reach`] more.
-    margin: f64,
+    /// How far from a bound a ray must pass for exact culling to leave the
+    /// object out of the packet's candidates: the slack and [`exact_reach`]
+    /// (bounded culling's candidates are those within the slack).
+    exact_margin: f64,
     /// The slack added to bounds so that rounding never culls an object a
     /// ray reaches (see [`cull_margin`]).
     slack: f64,
@@ -208,10 +208,7 @@ impl Prepared {
         };
         let stepping = settings.stepping.for_shapes(scene.objects.iter().map(|o| &o.shape));
         Prepared {
-            margin: match culling {
-                Culling::Exact => slack + exact_reach(scene),
-                Culling::Off | Culling::Bounded => slack,
-            },
+            exact_margin: slack + exact_reach(scene),
             slack,
             relaxation: stepping.relaxation.max(stepping.for_shadows(settings.shadows).relaxation),
             bounds,
@@ -287,6 +284,15 @@ pub(crate) trait Culler: Sync {
     fn leaving<L: Packet>(&self, _id: L, _hit: L::Mask, _p: Vec3<L>) -> L {
         L::of(-1.0)
     }
+
+    /// The strategy of soft shadow rays (see [`SceneDistance::penumbra`]).
+    type Penumbra: Culler;
+
+    /// As [`SceneDistance::penumbra`].
+    #[inline(always)]
+    fn penumbra<L: Packet>(&self, _rays: &Rays<L>, _reach: f64) -> Option<Self::Penumbra> {
+        None
+    }
 }
 
 /// A [`Culler`] as the integrator's scene distance, with the candidate
@@ -295,6 +301,12 @@ pub(crate) struct Culled<C>(C);
 
 impl<L: Packet, C: Culler> SceneDistance<L> for Culled<C> {
     type Scratch = Candidates;
+    type Penumbra = Culled<C::Penumbra>;
+
+    #[inline(always)]
+    fn penumbra(&self, rays: &Rays<L>, reach: f64) -> Option<Self::Penumbra> {
+        self.0.penumbra(rays, reach).map(Culled)
+    }
 
     fn scratch(&self) -> Candidates {
         // Taken out of the thread-local rather than used inside `with`: a
@@ -339,7 +351,9 @@ pub(crate) struct Unculled<'p> {
     scene: &'p Prepared,
 }
 
-impl Culler for Unculled<'_> {
+impl<'p> Culler for Unculled<'p> {
+    type Penumbra = Self;
+
     fn scene(&self) -> &Prepared {
         self.scene
     }
