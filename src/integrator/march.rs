@@ -153,11 +153,31 @@ impl<S> Integrator<'_, S> {
             kind: RayKind::Shadow,
         };
         let mut light = Light { dist, k: k.map(L::of), vis: L::of(1.0) };
-        match k.and_then(|_| self.distance.penumbra(&rays, reach)) {
-            Some(exact) => self.walk(&exact, &segment, &mut light, tally),
-            None => self.walk(&self.distance, &segment, &mut light, tally),
-        };
+        if k.is_some() {
+            self.soft_walk(&segment, &mut light, tally);
+        } else {
+            self.walk(&self.distance, &segment, &mut light, tally);
+        }
         light.vis
+    }
+
+    /// The march of soft shadow rays, with the engine's
+    /// [`penumbra`](SceneDistance::penumbra) distance where it has one. Out
+    /// of line: inlined into the shading beside the hard shadows' march, the
+    /// choice (and its count of candidates) made course scene0's hard
+    /// shadows 4-5% slower (`tools/ab_process.py`, 9 rounds).
+    #[inline(never)]
+    fn soft_walk<L: Packet>(&self, seg: &Segment<L>, light: &mut Light<L>, tally: &mut Tally<L, S::Scratch>)
+    where
+        S: SceneDistance<L>,
+    {
+        isa::vectorized::<L, _>(
+            #[inline(always)]
+            || match self.distance.penumbra(&seg.rays, seg.reach) {
+                Some(exact) => self.walk(&exact, seg, light, tally),
+                None => self.walk(&self.distance, seg, light, tally),
+            },
+        );
     }
 
     /// The one march loop: steps the segment's rays by its rule, with the
