@@ -104,7 +104,7 @@ impl<'p> Culler for Bounded<'p> {
     /// k = 3: 2,008 SDF evaluations a pixel). Exact steps are those of
     /// `--culling off` from the same start, and skip what a bound proves
     /// farther than the nearest; with a few candidates their bookkeeping
-    /// costs more than it saves (bench96 and the showcase took 1.2-1.7x as
+    /// costs more than it saves (bench96 and the showcase took 1.7x and 1.4x as
     /// long), so only packets with more than [`PENUMBRA_CANDIDATES`] take
     /// them.
     #[inline(always)]
