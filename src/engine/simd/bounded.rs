@@ -115,8 +115,9 @@ impl<'p> Culler for Bounded<'p> {
         let scene = self.scene;
         let margin = scene.slack + reach;
         let rays = &Rays { t_max: self.walled(rays), ..*rays };
-        // Counted through the hierarchy, stopping as soon as there are
-        // enough (planes count too: each is a candidate within the reach).
+        // Counted through the hierarchy, as `Prepared::fill` chooses them,
+        // stopping as soon as there are enough; every plane counts (more than
+        // `fill` may keep: the count only chooses the strategy).
         let near = std::cell::Cell::new(scene.unbounded.len());
         let slabs = Slabs::new(rays);
         scene.bvh.visit(

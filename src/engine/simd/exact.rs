@@ -11,7 +11,6 @@ use crate::real::{Mask, Packet};
 use crate::vector::Vec3;
 
 /// The exact-culling strategy over a prepared scene.
-#[derive(Clone, Copy)]
 pub(crate) struct Exact<'p> {
     pub(super) scene: &'p Prepared,
 }

@@ -270,6 +270,9 @@ impl<L: Packet> Nearest<L> {
 /// step ([`nearest`](Self::nearest)), over the prepared scene. [`Culled`]
 /// makes one the integrator's [`SceneDistance`].
 pub(crate) trait Culler: Sync {
+    /// The strategy of soft shadow rays (see [`SceneDistance::penumbra`]).
+    type Penumbra: Culler;
+
     fn scene(&self) -> &Prepared;
 
     /// Chooses the candidates of the march of `rays`, which need every
@@ -284,9 +287,6 @@ pub(crate) trait Culler: Sync {
     fn leaving<L: Packet>(&self, _id: L, _hit: L::Mask, _p: Vec3<L>) -> L {
         L::of(-1.0)
     }
-
-    /// The strategy of soft shadow rays (see [`SceneDistance::penumbra`]).
-    type Penumbra: Culler;
 
     /// As [`SceneDistance::penumbra`].
     #[inline(always)]
@@ -351,7 +351,7 @@ pub(crate) struct Unculled<'p> {
     scene: &'p Prepared,
 }
 
-impl<'p> Culler for Unculled<'p> {
+impl Culler for Unculled<'_> {
     type Penumbra = Self;
 
     fn scene(&self) -> &Prepared {
