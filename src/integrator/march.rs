@@ -162,9 +162,9 @@ impl<S> Integrator<'_, S> {
     }
 
     /// The march of soft shadow rays, with the engine's
-    /// [`penumbra`](SceneDistance::penumbra) distance where it has one. Out
-    /// of line: inlined into the shading beside the hard shadows' march, the
-    /// choice (and its count of candidates) made course scene0's hard
+    /// [`penumbra`](SceneDistance::begin_penumbra) distance where it has one.
+    /// Out of line: inlined into the shading beside the hard shadows' march,
+    /// the choice (and its count of candidates) made course scene0's hard
     /// shadows 4-5% slower (`tools/ab_process.py`, 9 rounds).
     #[inline(never)]
     fn soft_walk<L: Packet>(&self, seg: &Segment<L>, light: &mut Light<L>, tally: &mut Tally<L, S::Scratch>)
@@ -173,9 +173,9 @@ impl<S> Integrator<'_, S> {
     {
         isa::vectorized::<L, _>(
             #[inline(always)]
-            || match self.distance.penumbra(&seg.rays, seg.reach) {
-                Some(exact) => self.walk(&exact, seg, light, tally),
-                None => self.walk(&self.distance, seg, light, tally),
+            || match self.distance.begin_penumbra(&seg.rays, seg.reach, tally.scratch) {
+                Some(exact) => self.walk(&Begun(&exact), seg, light, tally),
+                None => self.walk(&Begun(&self.distance), seg, light, tally),
             },
         );
     }
@@ -247,6 +247,46 @@ impl<S> Integrator<'_, S> {
                 (t, active)
             },
         )
+    }
+}
+
+/// A scene distance whose march has begun (on the scratch it is given):
+/// the same distances, and nothing to do at the start.
+struct Begun<'d, D>(&'d D);
+
+impl<L: Packet, D: SceneDistance<L>> SceneDistance<L> for Begun<'_, D> {
+    type Scratch = D::Scratch;
+    type Penumbra = D::Penumbra;
+
+    fn scratch(&self) -> D::Scratch {
+        self.0.scratch()
+    }
+
+    fn give_back(&self, scratch: D::Scratch) {
+        self.0.give_back(scratch);
+    }
+
+    #[inline(always)]
+    fn begin(&self, _rays: &Rays<L>, _from_camera: bool, _reach: f64, _scratch: &mut D::Scratch) {}
+
+    #[inline(always)]
+    fn nearest(&self, at: &Probe<L>, scratch: &mut D::Scratch) -> (L, L, u32) {
+        self.0.nearest(at, scratch)
+    }
+
+    #[inline(always)]
+    fn rewind(&self, scratch: &mut D::Scratch) {
+        self.0.rewind(scratch);
+    }
+
+    #[inline(always)]
+    fn object(&self, id: usize, p: Vec3<L>) -> L {
+        self.0.object(id, p)
+    }
+
+    #[inline(always)]
+    fn leaving(&self, id: L, hit: L::Mask, p: Vec3<L>) -> L {
+        self.0.leaving(id, hit, p)
     }
 }
 

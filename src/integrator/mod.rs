@@ -81,16 +81,19 @@ pub trait SceneDistance<L: Packet>: Sync {
     fn object(&self, id: usize, p: Vec3<L>) -> L;
 
     /// The scene distance soft shadow rays march with, where it is another
-    /// one ([`penumbra`](Self::penumbra)).
+    /// one ([`begin_penumbra`](Self::begin_penumbra)).
     type Penumbra: SceneDistance<L, Scratch = Self::Scratch>;
 
-    /// The scene distance that the soft shadow rays `rays` march with
-    /// instead of this one, if any (they need the distance of everything
-    /// within `reach` of their segments): a penumbra samples the distance
+    /// Begins the march of the soft shadow rays `rays` (which need the
+    /// distance of everything within `reach` of their segments) on
+    /// `scratch`, and returns the scene distance they march with instead of
+    /// this one, if any, begun in its place: a penumbra samples the distance
     /// at every step, so an engine may march them with other distances than
-    /// camera rays. The default: none, this one.
+    /// camera rays, and may choose by what its own beginning found. The
+    /// default: this one, begun as any march.
     #[inline(always)]
-    fn penumbra(&self, _rays: &Rays<L>, _reach: f64) -> Option<Self::Penumbra> {
+    fn begin_penumbra(&self, rays: &Rays<L>, reach: f64, scratch: &mut Self::Scratch) -> Option<Self::Penumbra> {
+        self.begin(rays, false, reach, scratch);
         None
     }
 

@@ -4,7 +4,6 @@
 //! are then bounded by what they can meet rather than by the distance to
 //! everything: longer (never into an object), so marches take fewer.
 
-use super::bounds::Slabs;
 use super::candidates::{Candidate, Candidates, NO_ENTRIES};
 use super::exact::Exact;
 use super::{Culler, Nearest, Prepared};
@@ -20,7 +19,7 @@ const NEVER: f64 = 1e30;
 
 /// Most candidates within a soft shadow's reach for which its rays evaluate
 /// them all at every step; more, and they march with exact culling (see
-/// [`Bounded::penumbra`]).
+/// [`Bounded::begin_penumbra`]).
 const PENUMBRA_CANDIDATES: usize = 32;
 
 /// The bounded-culling strategy over a prepared scene.
@@ -86,6 +85,33 @@ impl<'p> Bounded<'p> {
         let t = height / L::select(met, approach, L::of(1.0)) * L::of(relaxation * (1.0 + 1e-3));
         L::select(met, t.min(rays.t_max), rays.t_max)
     }
+
+    /// [`begin`](Culler::begin), unless more than `most` objects are chosen
+    /// through the hierarchy: then it stops there and returns false.
+    #[inline(always)]
+    fn choose<L: Packet>(&self, rays: &Rays<L>, reach: f64, most: usize, c: &mut Candidates) -> bool {
+        let scene = self.scene;
+        let cull = Some(scene.slack + reach);
+        let rays = &Rays { t_max: self.walled(rays), ..*rays };
+        // Not with over-relaxed steps: their check (do the two points'
+        // unbounding spheres overlap?) needs distances, not lengths along
+        // the rays.
+        let along = self.steps && scene.relaxation <= 1.0;
+        if !scene.fill(rays, cull, self.steps && scene.planes.is_some(), along, most, c) {
+            return false;
+        }
+        if c.list.iter().any(|c: &Candidate| !c.lipschitz) {
+            // A distance estimator that is not 1-Lipschitz (the Mandelbulb's)
+            // is not a distance: where a ray hits
+            // it depends on every step before, and its normals (differences
+            // of the estimator at the hit) on where exactly that is. A packet
+            // that can reach one is not culled (nor are steps shortened),
+            // so that it steps exactly as without culling and renders the
+            // same image.
+            scene.fill(rays, None, false, false, usize::MAX, c);
+        }
+        true
+    }
 }
 
 impl<'p> Culler for Bounded<'p> {
@@ -107,30 +133,21 @@ impl<'p> Culler for Bounded<'p> {
     /// costs more than it saves (bench96 and the showcase took 1.7x and 1.4x as
     /// long), so only packets with more than [`PENUMBRA_CANDIDATES`] take
     /// them.
+    ///
+    /// The choice is made as this strategy chooses its candidates, which
+    /// stops at the first one too many: a packet that marches with them
+    /// walks the hierarchy once (a count in a walk of its own before made
+    /// bench96's soft shadows 6% slower), one that marches exactly stops
+    /// early (choosing all of them first made team 03's all.json 1.3x slower).
     #[inline(always)]
-    fn penumbra<L: Packet>(&self, rays: &Rays<L>, reach: f64) -> Option<Exact<'p>> {
-        if !self.exact_penumbrae {
+    fn begin_penumbra<L: Packet>(&self, rays: &Rays<L>, reach: f64, c: &mut Candidates) -> Option<Exact<'p>> {
+        let most = if self.exact_penumbrae { PENUMBRA_CANDIDATES } else { usize::MAX };
+        if self.choose(rays, reach, most, c) {
             return None;
         }
-        let scene = self.scene;
-        let margin = scene.slack + reach;
-        let rays = &Rays { t_max: self.walled(rays), ..*rays };
-        // Counted through the hierarchy, as `Prepared::fill` chooses them,
-        // stopping as soon as there are enough; every plane counts (more than
-        // `fill` may keep: the count only chooses the strategy).
-        let near = std::cell::Cell::new(scene.unbounded.len());
-        let slabs = Slabs::new(rays);
-        scene.bvh.visit(
-            #[inline(always)]
-            |b| near.get() <= PENUMBRA_CANDIDATES && slabs.reach(rays, b, margin),
-            #[inline(always)]
-            |object| {
-                if scene.bounds[object as usize].span(rays, margin).is_some() {
-                    near.set(near.get() + 1);
-                }
-            },
-        );
-        (near.get() > PENUMBRA_CANDIDATES).then_some(Exact { scene })
+        let exact = Exact { scene: self.scene };
+        exact.begin(rays, reach, c);
+        Some(exact)
     }
 
     /// Chooses the objects the packet `rays` evaluates: those whose bound
@@ -138,24 +155,7 @@ impl<'p> Culler for Bounded<'p> {
     /// wall.
     #[inline(always)]
     fn begin<L: Packet>(&self, rays: &Rays<L>, reach: f64, c: &mut Candidates) {
-        let scene = self.scene;
-        let cull = Some(scene.slack + reach);
-        let rays = &Rays { t_max: self.walled(rays), ..*rays };
-        // Not with over-relaxed steps: their check (do the two points'
-        // unbounding spheres overlap?) needs distances, not lengths along
-        // the rays.
-        let along = self.steps && scene.relaxation <= 1.0;
-        scene.fill(rays, cull, self.steps && scene.planes.is_some(), along, c);
-        if c.list.iter().any(|c: &Candidate| !c.lipschitz) {
-            // A distance estimator that is not 1-Lipschitz (the Mandelbulb's)
-            // is not a distance: where a ray hits
-            // it depends on every step before, and its normals (differences
-            // of the estimator at the hit) on where exactly that is. A packet
-            // that can reach one is not culled (nor are steps shortened),
-            // so that it steps exactly as without culling and renders the
-            // same image.
-            scene.fill(rays, None, false, false, c);
-        }
+        self.choose(rays, reach, usize::MAX, c);
     }
 
     /// Distance to the scene and the nearest object's id (−1 for none), per
@@ -340,44 +340,50 @@ mod tests {
         assert_eq!(left(&scene, &soft, 0, true, tube(0.0)), -1.0, "soft shadows, torus");
     }
 
+    /// A row of `n` small spheres (radius 0.5) along x at y = 1, 2 apart.
+    fn row(n: usize) -> Scene {
+        let spheres: Vec<String> = (0..n)
+            .map(|i| {
+                format!(
+                    r#"{{"kind": "sphere", "position": {{"x": {}, "y": 1, "z": 0}}, "rotation": {{"x": 0, "y": 0, "z": 0}},
+                    "reflection": 0, "shininess": 1, "color": {{"x": 1, "y": 1, "z": 1}}, "params": {{"radius": 0.5}}}}"#,
+                    2 * i
+                )
+            })
+            .collect();
+        let json = format!(
+            r#"{{"camera": {{"fov": 40, "position": {{"x": 0, "y": 5, "z": -10}}, "rotation": {{"x": 0, "y": 0, "z": 0}}}},
+                "pointlight": {{"position": {{"x": 0, "y": 10, "z": 0}}, "emission": {{"x": 1, "y": 1, "z": 1}}}},
+                "objects": [{}]}}"#,
+            spheres.join(",")
+        );
+        Scene::from_json(&json, "row.json").unwrap()
+    }
+
+    /// A ray from near the start of the row (0.2 from the first spheres'
+    /// surfaces) in direction `d`.
+    fn from_the_row(d: DVec3) -> Rays<f64> {
+        Rays {
+            o: Vec3::<f64>::of(DVec3::new(-1.0, 1.0, 0.7)),
+            d: Vec3::<f64>::of(d.normalize()),
+            t_max: 200.0,
+            active: true,
+        }
+    }
+
     /// Soft shadow rays that pass near more than [`PENUMBRA_CANDIDATES`]
     /// objects march with exact culling; those near fewer, hard shadow rays
     /// and scenes of few objects do not.
     #[test]
     fn soft_shadow_rays_near_many_objects_march_exactly() {
-        // A row of small spheres along x at y = 1, 2 apart.
-        let row = |n: usize| {
-            let spheres: Vec<String> = (0..n)
-                .map(|i| {
-                    format!(
-                        r#"{{"kind": "sphere", "position": {{"x": {}, "y": 1, "z": 0}}, "rotation": {{"x": 0, "y": 0, "z": 0}},
-                        "reflection": 0, "shininess": 1, "color": {{"x": 1, "y": 1, "z": 1}}, "params": {{"radius": 0.5}}}}"#,
-                        2 * i
-                    )
-                })
-                .collect();
-            let json = format!(
-                r#"{{"camera": {{"fov": 40, "position": {{"x": 0, "y": 5, "z": -10}}, "rotation": {{"x": 0, "y": 0, "z": 0}}}},
-                    "pointlight": {{"position": {{"x": 0, "y": 10, "z": 0}}, "emission": {{"x": 1, "y": 1, "z": 1}}}},
-                    "objects": [{}]}}"#,
-                spheres.join(",")
-            );
-            Scene::from_json(&json, "row.json").unwrap()
-        };
-        // From near the start of the row, along it (0.2 from every sphere's
-        // surface, within the reach of 0.5), or straight up, away from it.
-        let ray = |d: DVec3| Rays {
-            o: Vec3::<f64>::of(DVec3::new(-1.0, 1.0, 0.7)),
-            d: Vec3::<f64>::of(d.normalize()),
-            t_max: 200.0,
-            active: true,
-        };
-        let (along, up) = (ray(DVec3::X), ray(DVec3::Y));
+        // Along the row (within the reach of 0.5 of every sphere), or
+        // straight up, away from it.
+        let (along, up) = (from_the_row(DVec3::X), from_the_row(DVec3::Y));
         let exactly = |n: usize, shadows: Shadows, rays: &Rays<f64>, reach: f64| {
             let scene = row(n);
             let settings = Settings { shadows, ..scene.settings.clone() };
             let prepared = Prepared::new(&scene, &settings, Culling::Bounded, true);
-            Bounded::new(&prepared, &settings).penumbra(rays, reach).is_some()
+            Bounded::new(&prepared, &settings).begin_penumbra(rays, reach, &mut Candidates::default()).is_some()
         };
         let soft = Shadows::Soft { k: 8.0 };
         let n = PENUMBRA_CANDIDATES + 8;
@@ -388,5 +394,34 @@ mod tests {
         assert!(!exactly(n, soft, &short, 0.5), "along the first seven");
         assert!(!exactly(n, Shadows::Hard, &along, 0.5), "hard shadows");
         assert!(!exactly(PENUMBRA_CANDIDATES, soft, &along, 0.5), "a row of {PENUMBRA_CANDIDATES}");
+    }
+
+    /// A soft shadow packet that marches with exact culling, chosen after
+    /// bounded culling's own candidates, gets the distance and nearest
+    /// object of every object, to the bit, all along its segment (reaches
+    /// beyond and within exact culling's own margin).
+    #[test]
+    fn exact_penumbrae_are_the_distances_of_every_object() {
+        let scene = row(PENUMBRA_CANDIDATES + 8);
+        let settings = Settings { shadows: Shadows::Soft { k: 8.0 }, ..scene.settings.clone() };
+        let prepared = Prepared::new(&scene, &settings, Culling::Bounded, true);
+        let bounded = Bounded::new(&prepared, &settings);
+        for (reach, rays) in [
+            (5.0, from_the_row(DVec3::X)),
+            (5.0, from_the_row(DVec3::new(1.0, 0.02, -0.01))),
+            (0.5, from_the_row(DVec3::X)),
+        ] {
+            let c = &mut Candidates::default();
+            let exact = bounded.begin_penumbra(&rays, reach, c).expect("near every sphere: exact");
+            for i in 0..400 {
+                let t = 0.2 * i as f64;
+                let p = rays.o + rays.d * t;
+                let probe = Probe { p, dir: rays.d, t, active: true, leaving: -1.0 };
+                let (d, id, _) = exact.nearest(&probe, c);
+                let every = (0..prepared.objects.len()).map(|o| (prepared.objects[o].distance(p), o));
+                let (best, nearest) = every.fold((f64::INFINITY, 0), |a, b| if b.0 < a.0 { b } else { a });
+                assert_eq!((d.to_bits(), id as usize), (best.to_bits(), nearest), "reach {reach}, t = {t}");
+            }
+        }
     }
 }

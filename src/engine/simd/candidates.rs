@@ -181,7 +181,9 @@ impl Prepared {
     /// keep each lane's entry of every candidate plane (bounded steps in a
     /// scene of many planes). `along`: steps toward candidate planes are
     /// their lengths along the rays ([`Candidate::along`]; never when every
-    /// object is a candidate).
+    /// object is a candidate). `most`: stops once more than this many are
+    /// chosen through the hierarchy, and returns whether it chose them all
+    /// (every object, with no `cull`).
     #[inline(always)]
     pub(super) fn fill<L: Packet>(
         &self,
@@ -189,8 +191,9 @@ impl Prepared {
         cull: Option<f64>,
         with_entries: bool,
         along: bool,
+        most: usize,
         c: &mut Candidates,
-    ) {
+    ) -> bool {
         c.list.clear();
         c.entries.clear();
         let mut planes_beyond = f64::INFINITY;
@@ -203,6 +206,7 @@ impl Prepared {
                 along: false,
             })),
             Some(margin) => {
+                let chosen = std::cell::Cell::new(0);
                 let mut consider = inlined(
                     #[inline(always)]
                     |object: u32| {
@@ -221,6 +225,7 @@ impl Prepared {
                         let lipschitz = self.lipschitz[object as usize];
                         let along = along && bound.is_plane();
                         c.list.push(Candidate { span, object, lipschitz, entries, along });
+                        chosen.set(chosen.get() + 1);
                         true
                     },
                 );
@@ -273,7 +278,7 @@ impl Prepared {
                 let slabs = Slabs::new(rays);
                 self.bvh.visit(
                     #[inline(always)]
-                    |b| slabs.reach(rays, b, margin),
+                    |b| chosen.get() <= most && slabs.reach(rays, b, margin),
                     // Inlined, like every closure of a kernel: left out of
                     // line, the bound tests of the balls ran without the
                     // kernel's vector instructions (`perf`: 7% of scene0).
@@ -282,6 +287,10 @@ impl Prepared {
                         consider(object);
                     },
                 );
+                if chosen.get() > most {
+                    c.planes_beyond = planes_beyond;
+                    return false;
+                }
                 // Nearest entry first: a step evaluates the list up to the
                 // first object it cannot reach. Equal entries (rays that
                 // start inside several bounds) go in object order, so the
@@ -293,5 +302,6 @@ impl Prepared {
             }
         }
         c.planes_beyond = planes_beyond;
+        true
     }
 }

@@ -28,7 +28,7 @@ impl Culler for Exact<'_> {
     #[inline(always)]
     fn begin<L: Packet>(&self, rays: &Rays<L>, _reach: f64, c: &mut Candidates) {
         let scene = self.scene;
-        scene.fill(rays, Some(scene.exact_margin), false, false, c);
+        scene.fill(rays, Some(scene.exact_margin), false, false, usize::MAX, c);
         c.start(scene.objects.len());
         // Each record starts from the candidate's bound at the rays'
         // origins, so that a candidate far along the rays is skipped by

@@ -270,7 +270,7 @@ impl<L: Packet> Nearest<L> {
 /// step ([`nearest`](Self::nearest)), over the prepared scene. [`Culled`]
 /// makes one the integrator's [`SceneDistance`].
 pub(crate) trait Culler: Sync {
-    /// The strategy of soft shadow rays (see [`SceneDistance::penumbra`]).
+    /// The strategy of soft shadow rays (see [`SceneDistance::begin_penumbra`]).
     type Penumbra: Culler;
 
     fn scene(&self) -> &Prepared;
@@ -288,9 +288,10 @@ pub(crate) trait Culler: Sync {
         L::of(-1.0)
     }
 
-    /// As [`SceneDistance::penumbra`].
+    /// As [`SceneDistance::begin_penumbra`].
     #[inline(always)]
-    fn penumbra<L: Packet>(&self, _rays: &Rays<L>, _reach: f64) -> Option<Self::Penumbra> {
+    fn begin_penumbra<L: Packet>(&self, rays: &Rays<L>, reach: f64, c: &mut Candidates) -> Option<Self::Penumbra> {
+        self.begin(rays, reach, c);
         None
     }
 }
@@ -304,8 +305,8 @@ impl<L: Packet, C: Culler> SceneDistance<L> for Culled<C> {
     type Penumbra = Culled<C::Penumbra>;
 
     #[inline(always)]
-    fn penumbra(&self, rays: &Rays<L>, reach: f64) -> Option<Self::Penumbra> {
-        self.0.penumbra(rays, reach).map(Culled)
+    fn begin_penumbra(&self, rays: &Rays<L>, reach: f64, c: &mut Candidates) -> Option<Self::Penumbra> {
+        self.0.begin_penumbra(rays, reach, c).map(Culled)
     }
 
     fn scratch(&self) -> Candidates {
