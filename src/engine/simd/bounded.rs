@@ -424,4 +424,26 @@ mod tests {
             }
         }
     }
+
+    /// A packet's segments end at the first wall they head toward (a plane
+    /// around the camera, [`crate::planes::walls`]): an object beyond it is
+    /// not a candidate, one before it is, and so is the wall.
+    #[test]
+    fn objects_beyond_a_wall_are_not_candidates() {
+        let json = r#"{"camera": {"fov": 40, "position": [0, 0, -10], "rotation": [0, 0, 0]},
+            "pointlight": {"position": [0, 5, -5], "emission": [1, 1, 1]},
+            "objects": [{"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 0, -1], "displacement": -5}},
+                        {"kind": "sphere", "position": [0, 0, 0], "params": {"radius": 1}},
+                        {"kind": "sphere", "position": [0, 0, 10], "params": {"radius": 1}}]}"#;
+        let scene = Scene::from_json(json, "wall.json").unwrap();
+        let settings = scene.settings.clone();
+        let prepared = Prepared::new(&scene, &settings, Culling::Bounded, true);
+        let rays =
+            Rays { o: Vec3::<f64>::of(DVec3::new(0.0, 0.0, -10.0)), d: Vec3::of(DVec3::Z), t_max: 100.0, active: true };
+        let c = &mut Candidates::default();
+        Bounded::new(&prepared, &settings).begin(&rays, 0.0, c);
+        let mut chosen: Vec<u32> = c.list.iter().map(|c| c.object).collect();
+        chosen.sort();
+        assert_eq!(chosen, [0, 1], "the wall and the sphere before it");
+    }
 }
