@@ -446,4 +446,35 @@ mod tests {
         chosen.sort();
         assert_eq!(chosen, [0, 1], "the wall and the sphere before it");
     }
+
+    /// A bounded step toward a plane is the ray's length to it (less half
+    /// an epsilon of height); not with soft shadows (whose steps are not
+    /// bounded) nor with over-relaxation (whose check needs distances):
+    /// there it is the plane's distance.
+    #[test]
+    fn bounded_steps_toward_a_plane_are_lengths_along_the_ray() {
+        let json = r#"{"camera": {"fov": 40, "position": [0, 3, -10], "rotation": [0, 0, 0]},
+            "pointlight": {"position": [0, 5, -5], "emission": [1, 1, 1]},
+            "objects": [{"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": 0}}]}"#;
+        let scene = Scene::from_json(json, "ground.json").unwrap();
+        let d = DVec3::new(1.0, -0.1, 0.0).normalize();
+        let o = DVec3::new(0.0, 1.0, 0.0);
+        let step = |settings: &Settings| {
+            let prepared = Prepared::new(&scene, settings, Culling::Bounded, true);
+            let bounded = Bounded::new(&prepared, settings);
+            let rays = Rays { o: Vec3::<f64>::of(o), d: Vec3::of(d), t_max: 100.0, active: true };
+            let c = &mut Candidates::default();
+            bounded.begin(&rays, 0.0, c);
+            let probe = Probe { p: rays.o, dir: rays.d, t: 0.0, active: true, leaving: -1.0 };
+            (bounded.nearest(&probe, c).0, bounded.band)
+        };
+        let (length, band) = step(&scene.settings);
+        let expected = (1.0 - band) / -d.y;
+        assert!((length - expected).abs() < 1e-12 * expected, "default: {length}, not {expected}");
+        let soft = Settings { shadows: Shadows::Soft { k: 8.0 }, ..scene.settings.clone() };
+        assert_eq!(step(&soft).0, 1.0, "soft shadows: the height above the plane");
+        let stepping = crate::stepping::Stepping { relaxation: 1.5, ..scene.settings.stepping };
+        let relaxed = Settings { stepping, ..scene.settings.clone() };
+        assert_eq!(step(&relaxed).0, 1.0, "over-relaxed: the height above the plane");
+    }
 }
