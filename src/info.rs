@@ -233,3 +233,28 @@ pub fn engines() -> serde_json::Value {
     }
     serde_json::Value::Array(all)
 }
+
+#[cfg(test)]
+mod tests {
+    /// `sphere engines --json` (and `sphere --help`) list every engine once,
+    /// the default first, each with a summary a user can choose by; the simd
+    /// engine's names the instruction sets it chooses between at run time.
+    #[test]
+    fn engines_are_listed_once_with_what_they_do() {
+        let listed = super::engines();
+        let listed = listed.as_array().expect("a JSON array");
+        let mut names: Vec<&str> = listed.iter().map(|e| e["name"].as_str().expect("a name")).collect();
+        assert_eq!(names[0], crate::engine::DEFAULT_ENGINE, "the default first");
+        names.sort();
+        names.dedup();
+        assert_eq!(names.len(), crate::engine::engines().len(), "every engine, once");
+        for e in listed {
+            let summary = e["summary"].as_str().expect("a summary");
+            assert!(summary.split_whitespace().count() >= 5, "{e}: a summary says what the engine does");
+        }
+        let simd = listed.iter().find(|e| e["name"] == "simd").expect("the simd engine");
+        for isa in ["AVX-512", "AVX2", "portable"] {
+            assert!(simd["summary"].as_str().unwrap().contains(isa), "{simd}: names {isa}");
+        }
+    }
+}
