@@ -259,3 +259,45 @@ impl Exact<'_> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::Culling;
+    use crate::integrator::SceneDistance;
+    use crate::scene::Scene;
+    use glam::DVec3;
+
+    /// A march that goes back in t (an over-relaxed step that overshot)
+    /// forgets its candidates' lower bounds (`rewind`): each holds only from
+    /// where it was made on. Marched along x to t = 30 and then again from
+    /// the start, past a sphere at x = 5 and one at x = 30, every step's
+    /// distance and nearest object are those of every object, to the bit.
+    #[test]
+    fn a_march_sent_back_gets_the_distances_of_every_object() {
+        let json = r#"{"camera": {"fov": 40, "position": [0, 0, -10], "rotation": [0, 0, 0]},
+            "pointlight": {"position": [0, 5, -5], "emission": [1, 1, 1]},
+            "objects": [{"kind": "sphere", "position": [5, 1, 0], "params": {"radius": 0.5}},
+                        {"kind": "sphere", "position": [30, 1, 0], "params": {"radius": 0.5}}]}"#;
+        let scene = Scene::from_json(json, "two.json").unwrap();
+        let settings = scene.settings.clone();
+        let prepared = Prepared::new(&scene, &settings, Culling::Exact, true);
+        // Through the integrator's interface, as a march calls it.
+        let exact = super::super::Culled(Exact { scene: &prepared });
+        let rays = Rays { o: Vec3::<f64>::of(DVec3::ZERO), d: Vec3::of(DVec3::X), t_max: 100.0, active: true };
+        let c = &mut Candidates::default();
+        SceneDistance::<f64>::begin(&exact, &rays, true, 0.0, c);
+        for pass in 0..2 {
+            for i in 0..=60 {
+                let t = 0.5 * i as f64;
+                let p = rays.o + rays.d * t;
+                let probe = Probe { p, dir: rays.d, t, active: true, leaving: -1.0 };
+                let (d, id, _) = exact.nearest(&probe, c);
+                let every = (0..prepared.objects.len()).map(|o| (prepared.objects[o].distance(p), o));
+                let (best, nearest) = every.fold((f64::INFINITY, 0), |a, b| if b.0 < a.0 { b } else { a });
+                assert_eq!((d.to_bits(), id as usize), (best.to_bits(), nearest), "pass {pass}, t = {t}");
+            }
+            SceneDistance::<f64>::rewind(&exact, c);
+        }
+    }
+}
