@@ -447,39 +447,36 @@ mod tests {
         assert_eq!(chosen, [0, 1], "the wall and the sphere before it");
     }
 
-    /// A packet's segments end where they meet a wall (a ground plane below
-    /// the camera), not before, from steep to grazing rays (at a grazing
-    /// angle the slack added to the height is many units of t), and not
-    /// much after; rays that head away from it keep their `t_max`.
+    /// A packet's segments end where they meet the nearest wall (a ground
+    /// plane below the camera, a wall at x = 50 in front of it), not
+    /// before, from steep to grazing rays (at a grazing angle the slack
+    /// added to the height is many units of t), and not much after; rays
+    /// that head away from the walls, or start below one, keep their `t_max`.
     #[test]
-    fn segments_end_just_beyond_the_wall_they_meet() {
+    fn segments_end_just_beyond_the_nearest_wall_they_meet() {
         let json = r#"{"camera": {"fov": 40, "position": [0, 3, -10], "rotation": [0, 0, 0]},
             "pointlight": {"position": [0, 5, -5], "emission": [1, 1, 1]},
             "objects": [{"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": 0}},
+                        {"kind": "plane", "position": [0, 0, 0], "params": {"normal": [-1, 0, 0], "displacement": -50}},
                         {"kind": "sphere", "position": [0, 1, 0], "params": {"radius": 1}}]}"#;
-        let scene = Scene::from_json(json, "ground.json").unwrap();
+        let scene = Scene::from_json(json, "walls.json").unwrap();
         let settings = scene.settings.clone();
         let prepared = Prepared::new(&scene, &settings, Culling::Bounded, true);
-        assert!(!prepared.walls.is_empty(), "the ground is a wall");
+        assert_eq!(prepared.walls.len(), 2, "the ground and the wall ahead are walls");
         let bounded = Bounded::new(&prepared, &settings);
+        let ray =
+            |o: DVec3, d: DVec3| Rays { o: Vec3::<f64>::of(o), d: Vec3::of(d.normalize()), t_max: 1e6, active: true };
         let o = DVec3::new(0.0, 3.0, -10.0);
+        // Steep rays meet the ground first, grazing ones the wall.
         for down in [0.5, 0.05, 0.005] {
-            let d = DVec3::new(1.0, -down, 0.0).normalize();
-            let rays = Rays { o: Vec3::<f64>::of(o), d: Vec3::of(d), t_max: 1e6, active: true };
-            let meets = 3.0 / -d.y;
+            let rays = ray(o, DVec3::new(1.0, -down, 0.0));
+            let (ground, wall) = (3.0 / -rays.d.y, 50.0 / rays.d.x);
+            let meets = ground.min(wall);
             let end = bounded.walled(&rays);
-            assert!(
-                end >= meets && end <= 1.01 * meets,
-                "heading down {down}: ends at {end}, meets the ground at {meets}"
-            );
+            assert!(end >= meets && end <= 1.01 * meets, "heading down {down}: ends at {end}, meets a wall at {meets}");
         }
-        let up = Rays {
-            o: Vec3::<f64>::of(o),
-            d: Vec3::of(DVec3::new(1.0, 0.1, 0.0).normalize()),
-            t_max: 1e6,
-            active: true,
-        };
-        assert_eq!(bounded.walled(&up), 1e6, "heading up");
+        assert_eq!(bounded.walled(&ray(o, DVec3::new(-1.0, 0.1, 0.0))), 1e6, "heading away from both");
+        assert_eq!(bounded.walled(&ray(DVec3::new(0.0, -1.0, 0.0), -DVec3::Y)), 1e6, "below the ground");
     }
 
     /// A bounded step toward a plane is the ray's length to it (less half
