@@ -419,6 +419,40 @@ mod tests {
         (image, counters)
     }
 
+    /// Bounded culling's steps differ from the unculled march's, so its
+    /// image is held, as in tests/agreement.rs, to 99.9% of the 8-bit
+    /// values within 1/255 of the baseline's; in both precisions and every
+    /// instruction set, on the showcase (a torus, a box frame, planes,
+    /// reflections) at the size of the test above.
+    #[test]
+    fn bounded_culling_keeps_the_baselines_image_on_every_isa() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/showcase.json");
+        let scene = Scene::load(&path).unwrap();
+        let settings = Settings { width: 37, height: 21, spp: 3, ..scene.settings.clone() };
+        let never = std::sync::atomic::AtomicBool::new(false);
+        let job = |precision, culling| Job {
+            scene: &scene,
+            settings: &settings,
+            precision,
+            culling,
+            specialize: true,
+            progress: &|_| {},
+            cancel: &never,
+            bands_started: std::sync::OnceLock::new(),
+        };
+        for precision in [Precision::F64, Precision::F32] {
+            let (base, _) = whole(|film| Baseline.render(&job(precision, Culling::Off), film));
+            let base = crate::output::srgb8(&base, 1.0);
+            for isa in ["portable", "avx2", "avx512"].into_iter().filter_map(Isa::by_name) {
+                let (img, _) = whole(|film| render_with(&job(precision, Culling::Bounded), film, isa));
+                let img = crate::output::srgb8(&img, 1.0);
+                let within = img.iter().zip(&base).filter(|(p, q)| p.abs_diff(**q) <= 1).count();
+                let share = within as f64 / base.len() as f64;
+                assert!(share >= 0.999, "{isa:?} {}: {share:.4} of values within 1/255", precision.name());
+            }
+        }
+    }
+
     /// The number of pixels of `a` and `b` that differ in any bit of any
     /// layer, printing the first.
     fn differing(a: &Image, b: &Image, what: &str) -> usize {
