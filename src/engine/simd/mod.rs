@@ -423,23 +423,11 @@ mod tests {
     /// image is held, as in tests/agreement.rs, to 99.9% of the 8-bit
     /// values within 1/255 of the baseline's; in both precisions and every
     /// instruction set, on the showcase (a torus, a box frame, planes,
-    /// reflections) at the size of the test above.
+    /// reflections) at [`Small`]'s size.
     #[test]
     fn bounded_culling_keeps_the_baselines_image_on_every_isa() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/showcase.json");
-        let scene = Scene::load(&path).unwrap();
-        let settings = Settings { width: 37, height: 21, spp: 3, ..scene.settings.clone() };
-        let never = std::sync::atomic::AtomicBool::new(false);
-        let job = |precision, culling| Job {
-            scene: &scene,
-            settings: &settings,
-            precision,
-            culling,
-            specialize: true,
-            progress: &|_| {},
-            cancel: &never,
-            bands_started: std::sync::OnceLock::new(),
-        };
+        let small = Small::showcase();
+        let job = |precision, culling| small.job(precision, culling);
         for precision in [Precision::F64, Precision::F32] {
             let (base, _) = whole(|film| Baseline.render(&job(precision, Culling::Off), film));
             let base = crate::output::srgb8(&base, 1.0);
@@ -449,6 +437,36 @@ mod tests {
                 let within = img.iter().zip(&base).filter(|(p, q)| p.abs_diff(**q) <= 1).count();
                 let share = within as f64 / base.len() as f64;
                 assert!(share >= 0.999, "{isa:?} {}: {share:.4} of values within 1/255", precision.name());
+            }
+        }
+    }
+
+    /// The showcase at 37x21 with spp 3 (37 columns: packets of every
+    /// width end in a partial packet), and the jobs that render it.
+    struct Small {
+        scene: Scene,
+        settings: Settings,
+        never: std::sync::atomic::AtomicBool,
+    }
+
+    impl Small {
+        fn showcase() -> Small {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/showcase.json");
+            let scene = Scene::load(&path).unwrap();
+            let settings = Settings { width: 37, height: 21, spp: 3, ..scene.settings.clone() };
+            Small { scene, settings, never: std::sync::atomic::AtomicBool::new(false) }
+        }
+
+        fn job(&self, precision: Precision, culling: Culling) -> Job<'_> {
+            Job {
+                scene: &self.scene,
+                settings: &self.settings,
+                precision,
+                culling,
+                specialize: true,
+                progress: &|_| {},
+                cancel: &self.never,
+                bands_started: std::sync::OnceLock::new(),
             }
         }
     }
@@ -477,21 +495,8 @@ mod tests {
     /// integrator, and lane arithmetic that is the scalar arithmetic.
     #[test]
     fn every_isa_renders_the_baselines_image_to_the_bit() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/showcase.json");
-        let scene = Scene::load(&path).unwrap();
-        // 37 columns: packets of every width end in a partial packet.
-        let settings = Settings { width: 37, height: 21, spp: 3, ..scene.settings.clone() };
-        let never = std::sync::atomic::AtomicBool::new(false);
-        let job = |precision, culling| Job {
-            scene: &scene,
-            settings: &settings,
-            precision,
-            culling,
-            specialize: true,
-            progress: &|_| {},
-            cancel: &never,
-            bands_started: std::sync::OnceLock::new(),
-        };
+        let small = Small::showcase();
+        let job = |precision, culling| small.job(precision, culling);
         let mut skipped = Vec::new();
         for precision in [Precision::F64, Precision::F32] {
             let (base, base_counts) = whole(|film| Baseline.render(&job(precision, Culling::Off), film));
