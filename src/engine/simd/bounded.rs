@@ -283,6 +283,7 @@ impl<'p> Culler for Bounded<'p> {
 mod tests {
     use super::*;
     use crate::engine::Culling;
+    use crate::engine::simd::Unculled;
     use crate::scene::Scene;
     use glam::DVec3;
 
@@ -406,6 +407,8 @@ mod tests {
         let settings = Settings { shadows: Shadows::Soft { k: 8.0 }, ..scene.settings.clone() };
         let prepared = Prepared::new(&scene, &settings, Culling::Bounded, true);
         let bounded = Bounded::new(&prepared, &settings);
+        // Every object's distance at every step, as `--culling off` evaluates them.
+        let every = Unculled { scene: &prepared };
         for (reach, rays) in [
             (5.0, from_the_row(DVec3::X)),
             (5.0, from_the_row(DVec3::new(1.0, 0.02, -0.01))),
@@ -418,9 +421,8 @@ mod tests {
                 let p = rays.o + rays.d * t;
                 let probe = Probe { p, dir: rays.d, t, active: true, leaving: -1.0 };
                 let (d, id, _) = exact.nearest(&probe, c);
-                let every = (0..prepared.objects.len()).map(|o| (prepared.objects[o].distance(p), o));
-                let (best, nearest) = every.fold((f64::INFINITY, 0), |a, b| if b.0 < a.0 { b } else { a });
-                assert_eq!((d.to_bits(), id as usize), (best.to_bits(), nearest), "reach {reach}, t = {t}");
+                let (best, nearest, _) = every.nearest(&probe, &mut Candidates::default());
+                assert_eq!((d.to_bits(), id), (best.to_bits(), nearest), "reach {reach}, t = {t}");
             }
         }
     }

@@ -264,6 +264,7 @@ impl Exact<'_> {
 mod tests {
     use super::*;
     use crate::engine::Culling;
+    use crate::engine::simd::Unculled;
     use crate::integrator::SceneDistance;
     use crate::scene::Scene;
     use glam::DVec3;
@@ -284,6 +285,8 @@ mod tests {
         let prepared = Prepared::new(&scene, &settings, Culling::Exact, true);
         // Through the integrator's interface, as a march calls it.
         let exact = super::super::Culled(Exact { scene: &prepared });
+        // Every object's distance at every step, as `--culling off` evaluates them.
+        let every = Unculled { scene: &prepared };
         let rays = Rays { o: Vec3::<f64>::of(DVec3::ZERO), d: Vec3::of(DVec3::X), t_max: 100.0, active: true };
         let c = &mut Candidates::default();
         SceneDistance::<f64>::begin(&exact, &rays, true, 0.0, c);
@@ -293,9 +296,8 @@ mod tests {
                 let p = rays.o + rays.d * t;
                 let probe = Probe { p, dir: rays.d, t, active: true, leaving: -1.0 };
                 let (d, id, _) = exact.nearest(&probe, c);
-                let every = (0..prepared.objects.len()).map(|o| (prepared.objects[o].distance(p), o));
-                let (best, nearest) = every.fold((f64::INFINITY, 0), |a, b| if b.0 < a.0 { b } else { a });
-                assert_eq!((d.to_bits(), id as usize), (best.to_bits(), nearest), "pass {pass}, t = {t}");
+                let (best, nearest, _) = every.nearest(&probe, &mut Candidates::default());
+                assert_eq!((d.to_bits(), id), (best.to_bits(), nearest), "pass {pass}, t = {t}");
             }
             SceneDistance::<f64>::rewind(&exact, c);
         }
