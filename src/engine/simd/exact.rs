@@ -302,4 +302,64 @@ mod tests {
             SceneDistance::<f64>::rewind(&exact, c);
         }
     }
+
+    /// Outside its span a candidate is more than the margin from the ray,
+    /// so it may be skipped there while the distance so far is below the
+    /// margin less the slack, and only then. Here the distance so far (of
+    /// `a`, evaluated first) and that of the candidate `b` are both within
+    /// one slack above the margin, with `b` the nearer, both passed by: `b`
+    /// must be evaluated, and the step's distance and object are those of
+    /// every object.
+    #[test]
+    fn a_candidate_passed_by_is_evaluated_when_the_distance_so_far_is_near_the_margin() {
+        let scene = |objects: &str| {
+            let json = format!(
+                r#"{{"camera": {{"fov": 40, "position": [0, 0, -10], "rotation": [0, 0, 0]}},
+                "pointlight": {{"position": [0, 5, -5], "emission": [1, 1, 1]}}, "objects": [{objects}]}}"#
+            );
+            Scene::from_json(&json, "two.json").unwrap()
+        };
+        // The margin and slack depend on the objects only through their
+        // bounding radii and the scene's extent (here the camera's and the
+        // march's): a first scene of two spheres of radius 0.5 gives them.
+        let first = scene(
+            r#"{"kind": "sphere", "position": [0, 0, 5], "params": {"radius": 0.5}},
+               {"kind": "sphere", "position": [0, 0, 6], "params": {"radius": 0.5}}"#,
+        );
+        let settings = first.settings.clone();
+        let prepared = Prepared::new(&first, &settings, Culling::Exact, true);
+        let (margin, slack) = (prepared.exact_margin, prepared.slack);
+        // Along x from the origin, `b` at x = 10 passed within its margin
+        // (a candidate), and the probe past it, where `b` is margin +
+        // slack / 2 away: outside its span.
+        let (r, h) = (0.5, 0.5 + margin / 2.0);
+        let past = |d: f64| ((r + margin + d).powi(2) - h * h).sqrt();
+        let t = 10.0 + past(slack / 2.0);
+        // `a` on the other side of the ray, met earlier (first in the list),
+        // margin + 3/4 slack from the probe.
+        let a = t - past(0.75 * slack);
+        let objects = format!(
+            r#"{{"kind": "sphere", "position": [{a}, {}, 0], "params": {{"radius": {r}}}}},
+               {{"kind": "sphere", "position": [10, {h}, 0], "params": {{"radius": {r}}}}}"#,
+            -h
+        );
+        let scene = scene(&objects);
+        let prepared = Prepared::new(&scene, &settings, Culling::Exact, true);
+        assert_eq!((prepared.exact_margin, prepared.slack), (margin, slack), "the same margin and slack");
+        let exact = Exact { scene: &prepared };
+        let every = Unculled { scene: &prepared };
+        let rays = Rays { o: Vec3::<f64>::of(DVec3::ZERO), d: Vec3::of(DVec3::X), t_max: 100.0, active: true };
+        let c = &mut Candidates::default();
+        exact.begin(&rays, 0.0, c);
+        let order: Vec<u32> = c.list.iter().map(|cand| cand.object).collect();
+        assert_eq!(order, [0, 1], "both spheres are candidates, a first");
+        assert!(c.list.iter().all(|cand| cand.span.leave.wide() < t), "the probe is past both spans");
+        let p = rays.o + rays.d * t;
+        let at = Probe { p, dir: rays.d, t, active: true, leaving: -1.0 };
+        let (d, id, _) = exact.nearest(&at, c);
+        let (best, nearest, _) = every.nearest(&at, &mut Candidates::default());
+        assert_eq!(nearest, 1.0, "b is the nearer");
+        assert!((best - margin - slack / 2.0).abs() < 1e-9 * margin, "b is margin + slack / 2 away: {best}");
+        assert_eq!((d.to_bits(), id), (best.to_bits(), nearest));
+    }
 }
