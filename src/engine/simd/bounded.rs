@@ -511,4 +511,37 @@ mod tests {
         let relaxed = Settings { stepping, ..scene.settings.clone() };
         assert_eq!(step(&relaxed).0, 1.0, "over-relaxed: the height above the plane");
     }
+
+    /// A bounded step leaves out a candidate whose span every ray has left:
+    /// it cannot be hit again. A soft shadow ray's steps sample the distance
+    /// (the penumbra is the least k·d/t over them), so they evaluate it: a
+    /// ray along x past a sphere at x = 5 gets, at t = 10, the sphere's
+    /// distance with soft shadows (that of every object, to the bit) and
+    /// none without.
+    #[test]
+    fn only_soft_shadow_steps_evaluate_a_candidate_left_behind() {
+        let json = r#"{"camera": {"fov": 40, "position": [0, 0, -10], "rotation": [0, 0, 0]},
+            "pointlight": {"position": [0, 5, -5], "emission": [1, 1, 1]},
+            "objects": [{"kind": "sphere", "position": [5, 0.4, 0], "params": {"radius": 0.5}}]}"#;
+        let scene = Scene::from_json(json, "passed.json").unwrap();
+        let step = |settings: &Settings| {
+            let prepared = Prepared::new(&scene, settings, Culling::Bounded, true);
+            let bounded = Bounded::new(&prepared, settings);
+            let rays = Rays { o: Vec3::<f64>::of(DVec3::ZERO), d: Vec3::of(DVec3::X), t_max: 100.0, active: true };
+            let c = &mut Candidates::default();
+            bounded.begin(&rays, 0.0, c);
+            assert_eq!(c.list.len(), 1, "the sphere is a candidate");
+            assert!(c.list[0].span.leave.wide() < 10.0, "and left behind at t = 10");
+            let probe = Probe { p: rays.o + rays.d * 10.0, dir: rays.d, t: 10.0, active: true, leaving: -1.0 };
+            let every = Unculled { scene: &prepared }.nearest(&probe, &mut Candidates::default());
+            (bounded.nearest(&probe, c), every)
+        };
+        let ((d, id, _), (best, nearest, _)) = step(&scene.settings);
+        assert_eq!((d, id), (f64::INFINITY, -1.0), "hard shadows: left out");
+        assert!(best < 5.0, "it is {best} away");
+        let soft = Settings { shadows: Shadows::Soft { k: 8.0 }, ..scene.settings.clone() };
+        let ((d, id, _), (best, nearest_soft, _)) = step(&soft);
+        assert_eq!((d.to_bits(), id), (best.to_bits(), nearest_soft), "soft shadows: evaluated");
+        assert_eq!(nearest_soft, nearest);
+    }
 }
