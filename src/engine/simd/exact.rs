@@ -303,6 +303,31 @@ mod tests {
         }
     }
 
+    /// A packet that passes within the margin of nothing (rays away from
+    /// the only sphere) starts with no candidates and no lead: its first
+    /// step finds the sphere through the hierarchy, and every step's
+    /// distance and object are those of every object.
+    #[test]
+    fn a_packet_with_no_candidates_finds_the_scene_through_the_hierarchy() {
+        let json = r#"{"camera": {"fov": 40, "position": [0, 0, -10], "rotation": [0, 0, 0]},
+            "pointlight": {"position": [0, 5, -5], "emission": [1, 1, 1]},
+            "objects": [{"kind": "sphere", "position": [5, 0, 0], "params": {"radius": 0.5}}]}"#;
+        let scene = Scene::from_json(json, "behind.json").unwrap();
+        let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
+        let exact = Exact { scene: &prepared };
+        let every = Unculled { scene: &prepared };
+        let rays = Rays { o: Vec3::<f64>::of(DVec3::ZERO), d: Vec3::of(-DVec3::X), t_max: 100.0, active: true };
+        let c = &mut Candidates::default();
+        exact.begin(&rays, 0.0, c);
+        assert!(c.list.is_empty(), "no candidates");
+        for t in [0.0, 1.0, 2.0] {
+            let probe = Probe { p: rays.o + rays.d * t, dir: rays.d, t, active: true, leaving: -1.0 };
+            let (d, id, _) = exact.nearest(&probe, c);
+            let (best, nearest, _) = every.nearest(&probe, &mut Candidates::default());
+            assert_eq!((d.to_bits(), id), (best.to_bits(), nearest), "t = {t}");
+        }
+    }
+
     /// Outside its span a candidate is more than the margin from the ray,
     /// so it may be skipped there while the distance so far is below the
     /// margin less the slack, and only then. Here the distance so far (of
