@@ -387,5 +387,28 @@ mod tests {
         }
         assert_eq!(Stepping::from_name("min-step"), Some(Stepping::MIN_STEP));
         assert_eq!(Stepping::default().name(), "floor");
+        // A minimum step must be finite and at least 0.
+        assert!(Stepping { min_step: -1.0, ..Stepping::PLAIN }.check().is_err());
+        assert!(Stepping { min_step: f64::INFINITY, ..Stepping::PLAIN }.check().is_err());
+    }
+
+    /// Each preset is the rule its name says (no two alike), and the rules
+    /// of a scene with a shape that is not 1-Lipschitz and of soft shadow
+    /// rays drop over-relaxation and nothing else.
+    #[test]
+    fn presets_are_what_they_are_named_and_scenes_drop_only_relaxation() {
+        for (name, s) in Stepping::PRESETS {
+            assert_eq!((s.name(), Stepping::from_name(name)), (name.to_string(), Some(s)));
+        }
+        let u = f32::EPSILON as f64 / 2.0;
+        assert_eq!((Stepping::FLOOR.epsilon_floor_slope(u), Stepping::PLAIN.epsilon_floor_slope(u)), (2.0 * u, 0.0));
+        let ball = Shape::Sphere(crate::sdf::Sphere { radius: 1.0 });
+        let bulb = Shape::Mandelbulb(crate::sdf::Mandelbulb { power: 8.0, iterations: 5, bailout: 2.0 });
+        let relaxed = Stepping::RELAXED;
+        assert_eq!(relaxed.for_shapes([&ball].into_iter()), relaxed);
+        assert_eq!(relaxed.for_shapes([&ball, &bulb].into_iter()), Stepping::FLOOR);
+        assert_eq!(relaxed.for_shadows(Shadows::Hard), relaxed);
+        assert_eq!(relaxed.for_shadows(Shadows::Soft { k: 8.0 }), Stepping::FLOOR);
+        assert_eq!(Stepping::MIN_STEP.for_shadows(Shadows::Soft { k: 8.0 }), Stepping::MIN_STEP);
     }
 }
