@@ -228,3 +228,69 @@ pub(crate) mod test_support {
         assert!((a - b).abs() < 1e-9, "{a} != {b}");
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    /// One of every kind, none of them a ball.
+    fn every_kind() -> [Shape; 8] {
+        [
+            Shape::Sphere(Sphere { radius: 0.7 }),
+            Shape::Plane(Plane { normal: DVec3::Y, displacement: -7.0 }),
+            Shape::Box(Cuboid { half_extents: DVec3::new(0.5, 1.0, 0.25) }),
+            Shape::Torus(Torus { ring_radius: 1.0, tube_radius: 0.25 }),
+            Shape::Cone(Cone { bottom_radius: 0.6, top_radius: 0.2, half_height: 0.8 }),
+            Shape::Octahedron(Octahedron { size: 0.9 }),
+            Shape::BoxFrame(BoxFrame { half_extents: DVec3::new(1.0, 0.6, 0.8), thickness: 0.1 }),
+            Shape::Mandelbulb(Mandelbulb::default()),
+        ]
+    }
+
+    /// Points at radius `r` in 200 directions spread over the sphere, the
+    /// six axes among them.
+    fn around(r: f64) -> impl Iterator<Item = DVec3> {
+        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+        let spiral = (0..194).map(move |i| {
+            let y = 1.0 - 2.0 * (i as f64 + 0.5) / 194.0;
+            let (s, c) = (golden * i as f64).sin_cos();
+            DVec3::new(c, 0.0, s) * (1.0 - y * y).sqrt() + DVec3::Y * y
+        });
+        let axes = [DVec3::X, DVec3::Y, DVec3::Z, -DVec3::X, -DVec3::Y, -DVec3::Z];
+        axes.into_iter().chain(spiral).map(move |d| d * r)
+    }
+
+    /// What culling and the scene checks take from a shape, held against
+    /// its SDF: the bounding ball holds the shape (outside it the distance
+    /// is positive); outside the distance bound's ball the distance is at
+    /// least the distance to that ball; the extent is the bounding radius
+    /// or a plane's distance from the origin; only the Mandelbulb is not
+    /// 1-Lipschitz; only a plane along an axis has the axis form.
+    #[test]
+    fn a_shapes_bounds_hold_against_its_distance() {
+        for shape in every_kind() {
+            let kind = shape.kind();
+            let d = |p: DVec3| shape.distance(Vec3::<f64>::of(p));
+            assert_eq!(shape.is_lipschitz(), kind != "mandelbulb", "{kind}");
+            assert_eq!(shape.axis_plane().is_some(), kind == "plane", "{kind}");
+            let Some(radius) = shape.bounding_radius() else {
+                assert_eq!((kind, shape.extent(), shape.distance_bound()), ("plane", 7.0, None));
+                continue;
+            };
+            assert_eq!(shape.extent(), radius, "{kind}");
+            for scale in [1.001, 1.1, 1.5, 2.0, 4.0] {
+                for p in around(radius * scale) {
+                    assert!(d(p) > 0.0, "{kind}: the ball of radius {radius} does not hold {p} ({})", d(p));
+                }
+            }
+            let bound = shape.distance_bound().expect("bounded");
+            for scale in [1.001, 1.05, 1.2, 1.5, 2.0, 4.0] {
+                for p in around(bound * scale) {
+                    let to_ball = p.length() - bound;
+                    assert!(d(p) >= to_ball * (1.0 - 1e-12), "{kind}: {} at {p}, {to_ball} from the bound", d(p));
+                }
+            }
+        }
+    }
+}
