@@ -392,6 +392,35 @@ mod tests {
         assert!(Stepping { min_step: f64::INFINITY, ..Stepping::PLAIN }.check().is_err());
     }
 
+    /// The lengths a march takes from its rule: the hit epsilon, the
+    /// normals' step and the secondary rays' offset are the epsilon, and
+    /// with the floor at least so many roundoffs of t or of |p|; the
+    /// gradient of a linear function is its slope in each axis.
+    #[test]
+    fn epsilons_grow_with_the_floor_and_gradients_divide_by_their_span() {
+        let eps = 1e-4;
+        let u = f32::EPSILON as f64 / 2.0;
+        let floor = Stepper::<f32>::new(&Stepping::FLOOR, eps);
+        let plain = Stepper::<f32>::new(&Stepping::PLAIN, eps);
+        let far = Vec3::new(-1000.0f32, 20.0, 3.0);
+        let near = Vec3::new(0.5f32, -0.25, 0.0);
+        let close = |a: f32, b: f64| assert!((a as f64 - b).abs() <= 1e-6 * b, "{a} against {b}");
+        close(floor.epsilon_at(1e4), 2.0 * u * 1e4);
+        close(floor.epsilon_at(1.0), eps);
+        close(plain.epsilon_at(1e4), eps);
+        close(floor.normal_step(far), NORMAL_ULPS * u * 1000.0);
+        close(floor.normal_step(near), eps);
+        close(plain.normal_step(far), eps);
+        close(floor.offset(far), OFFSET_ULPS * u * 1000.0 * OFFSET_EPSILONS);
+        close(floor.offset(near), eps * OFFSET_EPSILONS);
+        close(plain.offset(far), eps * OFFSET_EPSILONS);
+        let stepper = Stepper::<f64>::new(&Stepping::FLOOR, eps);
+        let g = stepper.gradient(Vec3::new(1.5, -2.0, 0.25), |q| 3.0 * q.x - 2.0 * q.y + 0.5 * q.z);
+        for (got, slope) in [(g.x, 3.0), (g.y, -2.0), (g.z, 0.5)] {
+            assert!((got - slope).abs() < 1e-9, "{got} against {slope}");
+        }
+    }
+
     /// Each preset is the rule its name says (no two alike), and the rules
     /// of a scene with a shape that is not 1-Lipschitz and of soft shadow
     /// rays drop over-relaxation and nothing else.
