@@ -432,12 +432,11 @@ mod tests {
     /// not a candidate, one before it is, and so is the wall.
     #[test]
     fn objects_beyond_a_wall_are_not_candidates() {
-        let json = r#"{"camera": {"fov": 40, "position": [0, 0, -10], "rotation": [0, 0, 0]},
-            "pointlight": {"position": [0, 5, -5], "emission": [1, 1, 1]},
-            "objects": [{"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 0, -1], "displacement": -5}},
+        let scene = super::super::test_scene(
+            r#"{"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 0, -1], "displacement": -5}},
                         {"kind": "sphere", "position": [0, 0, 0], "params": {"radius": 1}},
-                        {"kind": "sphere", "position": [0, 0, 10], "params": {"radius": 1}}]}"#;
-        let scene = Scene::from_json(json, "wall.json").unwrap();
+                        {"kind": "sphere", "position": [0, 0, 10], "params": {"radius": 1}}"#,
+        );
         let settings = scene.settings.clone();
         let prepared = Prepared::new(&scene, &settings, Culling::Bounded, true);
         let rays =
@@ -520,10 +519,8 @@ mod tests {
     /// none without.
     #[test]
     fn only_soft_shadow_steps_evaluate_a_candidate_left_behind() {
-        let json = r#"{"camera": {"fov": 40, "position": [0, 0, -10], "rotation": [0, 0, 0]},
-            "pointlight": {"position": [0, 5, -5], "emission": [1, 1, 1]},
-            "objects": [{"kind": "sphere", "position": [5, 0.4, 0], "params": {"radius": 0.5}}]}"#;
-        let scene = Scene::from_json(json, "passed.json").unwrap();
+        let scene =
+            super::super::test_scene(r#"{"kind": "sphere", "position": [5, 0.4, 0], "params": {"radius": 0.5}}"#);
         let step = |settings: &Settings| {
             let prepared = Prepared::new(&scene, settings, Culling::Bounded, true);
             let bounded = Bounded::new(&prepared, settings);

@@ -266,7 +266,6 @@ mod tests {
     use crate::engine::Culling;
     use crate::engine::simd::Unculled;
     use crate::integrator::SceneDistance;
-    use crate::scene::Scene;
     use glam::DVec3;
 
     /// A march that goes back in t (an over-relaxed step that overshot)
@@ -276,11 +275,10 @@ mod tests {
     /// distance and nearest object are those of every object, to the bit.
     #[test]
     fn a_march_sent_back_gets_the_distances_of_every_object() {
-        let json = r#"{"camera": {"fov": 40, "position": [0, 0, -10], "rotation": [0, 0, 0]},
-            "pointlight": {"position": [0, 5, -5], "emission": [1, 1, 1]},
-            "objects": [{"kind": "sphere", "position": [5, 1, 0], "params": {"radius": 0.5}},
-                        {"kind": "sphere", "position": [30, 1, 0], "params": {"radius": 0.5}}]}"#;
-        let scene = Scene::from_json(json, "two.json").unwrap();
+        let scene = super::super::test_scene(
+            r#"{"kind": "sphere", "position": [5, 1, 0], "params": {"radius": 0.5}},
+               {"kind": "sphere", "position": [30, 1, 0], "params": {"radius": 0.5}}"#,
+        );
         let settings = scene.settings.clone();
         let prepared = Prepared::new(&scene, &settings, Culling::Exact, true);
         // Through the integrator's interface, as a march calls it.
@@ -309,10 +307,7 @@ mod tests {
     /// distance and object are those of every object.
     #[test]
     fn a_packet_with_no_candidates_finds_the_scene_through_the_hierarchy() {
-        let json = r#"{"camera": {"fov": 40, "position": [0, 0, -10], "rotation": [0, 0, 0]},
-            "pointlight": {"position": [0, 5, -5], "emission": [1, 1, 1]},
-            "objects": [{"kind": "sphere", "position": [5, 0, 0], "params": {"radius": 0.5}}]}"#;
-        let scene = Scene::from_json(json, "behind.json").unwrap();
+        let scene = super::super::test_scene(r#"{"kind": "sphere", "position": [5, 0, 0], "params": {"radius": 0.5}}"#);
         let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
         let exact = Exact { scene: &prepared };
         let every = Unculled { scene: &prepared };
@@ -337,13 +332,7 @@ mod tests {
     /// every object.
     #[test]
     fn a_candidate_passed_by_is_evaluated_when_the_distance_so_far_is_near_the_margin() {
-        let scene = |objects: &str| {
-            let json = format!(
-                r#"{{"camera": {{"fov": 40, "position": [0, 0, -10], "rotation": [0, 0, 0]}},
-                "pointlight": {{"position": [0, 5, -5], "emission": [1, 1, 1]}}, "objects": [{objects}]}}"#
-            );
-            Scene::from_json(&json, "two.json").unwrap()
-        };
+        let scene = super::super::test_scene;
         // The margin and slack depend on the objects only through their
         // bounding radii and the scene's extent (here the camera's and the
         // march's): a first scene of two spheres of radius 0.5 gives them.

@@ -405,6 +405,17 @@ fn cull_margin(scene: &Scene, settings: &Settings, camera: DVec3) -> f64 {
     (OFFSET_EPSILONS + 4.0) * settings.epsilon + 1e-4 * extent
 }
 
+/// A scene of `objects` (their JSON, comma-separated) seen by one camera and
+/// lit by one light: the scene of the strategies' unit tests.
+#[cfg(test)]
+fn test_scene(objects: &str) -> Scene {
+    let json = format!(
+        r#"{{"camera": {{"fov": 40, "position": [0, 0, -10], "rotation": [0, 0, 0]}},
+        "pointlight": {{"position": [0, 5, -5], "emission": [1, 1, 1]}}, "objects": [{objects}]}}"#
+    );
+    Scene::from_json(&json, "test.json").unwrap()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
