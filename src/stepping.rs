@@ -351,6 +351,10 @@ mod tests {
         // steps are 1 long, relaxed ones 1.6 until the wall is near (where
         // one overlap check fails, conservatively, and ω drops to 1).
         let grazing = |x: f64| (1.0f64).min(20.0 - x);
+        for (name, s) in Stepping::PRESETS {
+            let (t, _, _) = walk(s, grazing, 100.0);
+            assert!((t - 20.0).abs() < 1e-3, "{name}, grazing: {t}");
+        }
         let (_, plain, _) = walk(Stepping::FLOOR, grazing, 100.0);
         let (t, relaxed, backs) = walk(Stepping::RELAXED, grazing, 100.0);
         assert!((t - 20.0).abs() < 1e-3 && backs == 1, "relaxed: hit at {t}, {backs} steps back");
@@ -419,6 +423,25 @@ mod tests {
         for (got, slope) in [(g.x, 3.0), (g.y, -2.0), (g.z, 0.5)] {
             assert!((got - slope).abs() < 1e-9, "{got} against {slope}");
         }
+    }
+
+    /// A stall is a step that does not move the ray, and only such a step:
+    /// with the accumulated position (`naive`) where p + s·d rounds back to
+    /// p, with the position from t where t + s rounds to t (f32).
+    #[test]
+    fn a_stall_is_a_step_that_does_not_move() {
+        let d = Vec3::new(1.0f32, 0.0, 0.0);
+        let far = Vec3::new(1e4f32, 0.0, 0.0);
+        let stalled = |stepping: Stepping, t: f32, dist: f32| {
+            let stepper = Stepper::<f32>::new(&stepping, 1e-6);
+            let mut w = stepper.start(far);
+            w.t = t;
+            w.advance(&stepper, d, dist, f32::INFINITY, true).stalled
+        };
+        assert!(stalled(Stepping::NAIVE, 0.0, 1e-4), "1e4 + 1e-4 rounds to 1e4");
+        assert!(!stalled(Stepping::NAIVE, 0.0, 1.0));
+        assert!(stalled(Stepping::PLAIN, 1e8, 1.0), "1e8 + 1 rounds to 1e8");
+        assert!(!stalled(Stepping::PLAIN, 1e4, 1.0));
     }
 
     /// Each preset is the rule its name says (no two alike), and the rules
