@@ -367,9 +367,11 @@ mod tests {
         // step of 1.6·4 lands past it; the spheres do not overlap, the walk
         // goes back and hits the slab's near face.
         let slab = |x: f64| (4.0 - x).max(x - 4.01);
-        let (t, _, backs) = walk(Stepping::RELAXED, slab, 100.0);
+        // Back to the plain step from the last point (t = 0 + 4), which
+        // lands on the slab: 3 steps.
+        let (t, steps, backs) = walk(Stepping::RELAXED, slab, 100.0);
         assert!((t - 4.0).abs() < 1e-3, "hit at {t}");
-        assert_eq!(backs, 1);
+        assert_eq!((backs, steps), (1, 3));
     }
 
     #[test]

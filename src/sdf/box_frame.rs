@@ -50,6 +50,11 @@ mod tests {
         close(d(&s, 0.0, 1.0, 0.95), 0.0);
         // Centre of that bar: 0.1 inside.
         close(d(&s, 0.0, 0.9, 0.9), -0.1);
+        // The same on the bars along y and z (each is across x for the other two).
+        close(d(&s, 0.95, 0.0, 1.0), 0.0);
+        close(d(&s, 0.9, 0.0, 0.9), -0.1);
+        close(d(&s, 1.0, 0.95, 0.0), 0.0);
+        close(d(&s, 0.9, 0.9, 0.0), -0.1);
         // Centre of the box: to the nearest bar corner (0.8, 0.8) in two axes.
         close(d(&s, 0.0, 0.0, 0.0), (2.0 * 0.8f64 * 0.8).sqrt());
         // Centre of a face opening: distance to the inner bar faces.
