@@ -64,6 +64,10 @@ mod tests {
         close(d(&s, 0.0, -1.5, 0.0), 0.5);
         // Inside near the top cap, far from the side.
         close(d(&s, 0.0, 0.9, 0.0), -0.1);
+        // Above the top cap off the axis (nearer the cap than the rim), and
+        // inside under it.
+        close(d(&s, 0.3, 1.5, 0.0), 0.5);
+        close(d(&s, 0.0, 0.9, 0.2), -0.1);
         // Off the bottom rim diagonally, below the bottom cap.
         close(d(&s, 2.0, -2.0, 0.0), 2f64.sqrt());
     }
