@@ -362,6 +362,63 @@ mod tests {
         assert!(deep.iter().all(|&d| d > 0), "inner nodes past the area depth, left and right: {deep:?}");
     }
 
+    /// A median split halves along the axis the centres spread over most,
+    /// here y (x spans 1, y spans 10), even where x has the larger values.
+    #[test]
+    fn a_median_split_halves_the_widest_axis() {
+        let mut b: Vec<Ball> =
+            (0..10u32).map(|i| (i, DVec3::new(100.0 + (i % 2) as f64, (i * 7 % 10) as f64 + 0.5, 0.0), 0.1)).collect();
+        let centres = b.iter().fold(Aabb::EMPTY, |a, &(_, c, _)| a.union(Aabb::of_ball(c, 0.0)));
+        assert_eq!(median_split(&mut b, &centres), 5);
+        let below = b[..5].iter().map(|x| x.1.y).fold(f64::MIN, f64::max);
+        let above = b[5..].iter().map(|x| x.1.y).fold(f64::MAX, f64::min);
+        assert!(below < above, "the halves overlap along y: {below} >= {above}");
+    }
+
+    /// The widest axis, the first of equals on a tie.
+    #[test]
+    fn the_widest_axis_is_the_longest_extent() {
+        for (x, y, z, axis) in [
+            (3.0, 1.0, 2.0, 0),
+            (1.0, 3.0, 2.0, 1),
+            (1.0, 2.0, 3.0, 2),
+            (3.0, 1.0, 4.0, 2),
+            (3.0, 4.0, 1.0, 1),
+            (2.0, 2.0, 1.0, 0),
+            (2.0, 1.0, 2.0, 0),
+            (1.0, 2.0, 2.0, 1),
+        ] {
+            assert_eq!(widest(DVec3::new(x, y, z)), axis, "extent ({x}, {y}, {z})");
+        }
+    }
+
+    /// Bins are equal slices of the centres' box from its low side, the
+    /// last one closed; areas are those of the box's faces.
+    #[test]
+    fn bins_slice_the_centres_box_and_areas_are_half_the_surface() {
+        let centres = Aabb { lo: DVec3::splat(10.0), hi: DVec3::new(20.0, 30.0, 50.0) };
+        for (x, bin) in [(10.0, 0), (11.5, 1), (15.0, 5), (19.99, 9), (20.0, 9)] {
+            assert_eq!(bin_of(DVec3::new(x, 0.0, 0.0), &centres, 0, 10), bin, "x = {x}");
+        }
+        assert_eq!(bin_of(DVec3::new(0.0, 0.0, 30.0), &centres, 2, 10), 5);
+        let b = Aabb { lo: DVec3::new(-1.0, 1.0, 2.0), hi: DVec3::new(1.0, 4.0, 7.0) };
+        assert_eq!(half_area(&b), 2.0 * 3.0 + 3.0 * 5.0 + 5.0 * 2.0);
+        assert_eq!(half_area(&Aabb::EMPTY), 0.0);
+    }
+
+    /// Small balls evenly along x: the cheapest area split is at the middle
+    /// (peeling a few off an end would leave one side as long as the whole),
+    /// on either side of the origin.
+    #[test]
+    fn an_area_split_of_an_even_row_is_at_its_middle() {
+        for from in [0.5, -64.5] {
+            let mut b: Vec<Ball> = (0..64u32).map(|i| (i, DVec3::new(from + i as f64, 0.0, 0.0), 0.1)).collect();
+            let centres = b.iter().fold(Aabb::EMPTY, |a, &(_, c, _)| a.union(Aabb::of_ball(c, 0.0)));
+            assert_eq!(sah_split(&mut b, &centres), Some(32), "from {from}");
+            assert!(b[..32].iter().all(|x| x.0 < 32), "the first side holds the low half");
+        }
+    }
+
     /// A query visits exactly the balls whose box it accepts, here those
     /// overlapping a region, and prunes the rest.
     #[test]
