@@ -305,3 +305,179 @@ impl Prepared {
         true
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::Culling;
+    use crate::simd::Lanes;
+    use crate::vector::Vec3;
+    use glam::DVec3;
+
+    type L4 = Lanes<f64, 4>;
+
+    /// The least of the line over [first, last]: at `first` when it rises,
+    /// at `last` when it falls.
+    #[test]
+    fn a_lines_least_value_is_at_the_end_it_falls_toward() {
+        let falling = Line { low: 1.0, slope: -1.0, since: 2.0 };
+        assert_eq!(falling.least(3.0, 5.0), -2.0);
+        let rising = Line { low: 1.0, slope: 0.5, since: 2.0 };
+        assert_eq!(rising.least(3.0, 5.0), 1.5);
+    }
+
+    /// A record keeps, per lane, the line through (t, bound) with its slope;
+    /// its scalar line starts at the least active t and lies below every
+    /// active lane's line from there on.
+    #[test]
+    fn a_record_keeps_each_lanes_line_and_one_below_them_all() {
+        let mut r = Record::UNSEEN;
+        let bound = L4::from_fn(|i| [4.0, 3.0, 10.0, -50.0][i]);
+        let slope = L4::from_fn(|i| [-1.0, 0.5, -2.0, -9.0][i]);
+        let t = L4::from_fn(|i| [1.0, 2.0, 3.0, 0.0][i]);
+        r.keep(bound, slope, t, L4::mask_from_fn(|i| i < 3));
+        assert_eq!(r.base[..4], [5.0, 2.0, 16.0, -50.0]);
+        assert_eq!(r.slope[..4], [-1.0, 0.5, -2.0, -9.0]);
+        // From t = 1: the lanes' lines there are 4, 2.5 and 14; the least
+        // slope is −2 (lane 3 is off).
+        assert_eq!((r.line.low, r.line.slope, r.line.since), (2.5, -2.0, 1.0));
+        let at = r.at(L4::from_fn(|i| [2.0, 4.0, 5.0, 1.0][i]));
+        assert_eq!(at.0, [3.0, 4.0, 6.0, -59.0]);
+    }
+
+    /// `start` marks the list's objects as this march's candidates (and
+    /// only them: a new march forgets the last one's), `promote` adds one,
+    /// `rewind` forgets every lower bound but keeps the candidates.
+    #[test]
+    fn a_march_starts_promotes_and_rewinds_its_candidates() {
+        let cand =
+            |object| Candidate { span: Span::ALWAYS, object, lipschitz: true, entries: NO_ENTRIES, along: false };
+        let mut c = Candidates { list: vec![cand(2), cand(5)], ..Default::default() };
+        c.start(8);
+        assert_eq!((c.records.len(), c.lines.len(), c.stamp.len()), (2, 2, 8));
+        assert_eq!((0..8).filter(|&o| c.is_candidate(o)).collect::<Vec<_>>(), [2, 5]);
+        assert_eq!((c.rest[0], c.leads[0], c.step), (f64::NEG_INFINITY, -1.0, 0));
+        c.promote(cand(3));
+        assert_eq!((0..8).filter(|&o| c.is_candidate(o)).collect::<Vec<_>>(), [2, 3, 5]);
+        assert_eq!((c.list.len(), c.records.len(), c.lines.len()), (3, 3, 3));
+        c.records[0].base[0] = 7.0;
+        c.lines[1].low = 7.0;
+        c.rest[0] = 7.0;
+        c.rewind();
+        assert_eq!(
+            (c.records[0].base[0], c.lines[1].low, c.rest[0]),
+            (f64::NEG_INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY)
+        );
+        assert!(c.is_candidate(3), "rewinding keeps the candidates");
+        c.leads[0] = 1.0;
+        c.step = 4;
+        c.list = vec![cand(1)];
+        c.start(8);
+        assert_eq!((0..8).filter(|&o| c.is_candidate(o)).collect::<Vec<_>>(), [1]);
+        assert_eq!((c.records.len(), c.leads[0], c.step), (1, -1.0, 0));
+        // When the march count wraps, or the scene changes, the stamps start over.
+        c.march = u32::MAX - 1;
+        c.list = vec![cand(4)];
+        c.start(8);
+        assert_eq!(c.march, u32::MAX);
+        c.list = vec![cand(6)];
+        c.start(8);
+        assert_eq!(c.march, 1);
+        assert_eq!((0..8).filter(|&o| c.is_candidate(o)).collect::<Vec<_>>(), [6]);
+        c.list.clear();
+        c.start(3);
+        assert_eq!((c.stamp.len(), c.march), (3, 1));
+    }
+
+    /// Spheres 0 (x = 10) and 1 (x = 5, 0.5 off the axis), sphere 2 far
+    /// above, the floor y = −1 (3) and a plane far below (4); rays from the
+    /// origin along x.
+    fn scene_along_x() -> crate::scene::Scene {
+        super::super::test_scene(
+            r#"{"kind": "sphere", "position": [10, 0, 0], "params": {"radius": 1}},
+               {"kind": "sphere", "position": [5, 0.5, 0], "params": {"radius": 1}},
+               {"kind": "sphere", "position": [0, 20, 0], "params": {"radius": 1}},
+               {"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": -1}},
+               {"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": -30}}"#,
+        )
+    }
+
+    fn ray(d: DVec3) -> Rays<f64> {
+        Rays { o: Vec3::of(DVec3::ZERO), d: Vec3::of(d.normalize()), t_max: 100.0, active: true }
+    }
+
+    fn objects(c: &Candidates) -> Vec<u32> {
+        c.list.iter().map(|c| c.object).collect()
+    }
+
+    /// Without a margin every object is a candidate, always; with one, the
+    /// objects the rays pass within it of, nearest entry first, and the
+    /// planes left out are at least `planes_beyond` from the segments.
+    #[test]
+    fn candidates_are_the_objects_the_rays_come_near_by_entry() {
+        let scene = scene_along_x();
+        let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
+        let c = &mut Candidates::default();
+        assert!(prepared.fill(&ray(DVec3::X), None, true, true, 0, c));
+        assert_eq!(objects(c), [0, 1, 2, 3, 4]);
+        assert!(c.list.iter().all(|c| c.span.enter.wide() == 0.0 && c.span.leave.wide() == f64::INFINITY));
+        assert!(c.list.iter().all(|c| c.entries == NO_ENTRIES && !c.along && c.lipschitz));
+        assert_eq!(c.planes_beyond, f64::INFINITY);
+        // Level with the floor 1 above it: the planes are 1 and 30 away.
+        assert!(prepared.fill(&ray(DVec3::X), Some(0.5), true, true, usize::MAX, c));
+        assert_eq!(objects(c), [1, 0]);
+        assert_eq!(c.list[1].span.enter.wide(), 8.5);
+        assert_eq!(c.planes_beyond, 1.0);
+        assert!(c.entries.is_empty());
+        // Falling by 1 in 50, the rays reach the floor's slab at t ≈ 25
+        // (0.5 / 0.02); the segment ends ≈ 2 below the origin, 28 above the
+        // other plane.
+        let down = ray(DVec3::new(1.0, -0.02, 0.0));
+        assert!(prepared.fill(&down, Some(0.5), false, false, usize::MAX, c));
+        assert_eq!(objects(c), [1, 0, 3]);
+        assert!(c.entries.is_empty() && c.list.iter().all(|c| c.entries == NO_ENTRIES && !c.along));
+        assert!((c.planes_beyond - (30.0 - 100.0 * 0.02 / 1.0004f64.sqrt())).abs() < 1e-9, "{}", c.planes_beyond);
+        // With entries and steps along the rays: the plane's only.
+        assert!(prepared.fill(&down, Some(0.5), true, true, usize::MAX, c));
+        let floor = c.list[2];
+        assert_eq!((floor.entries, floor.along), (0, true));
+        assert_eq!(c.entries.len(), 1);
+        assert!((c.entries[0][0] - 25.0 * 1.0004f64.sqrt()).abs() < 1e-9, "{}", c.entries[0][0]);
+        assert!(c.list[..2].iter().all(|c| c.entries == NO_ENTRIES && !c.along));
+    }
+
+    /// `most`: choosing stops, and the fill says it did not choose them
+    /// all, once more than that many objects are chosen.
+    #[test]
+    fn choosing_stops_past_the_most() {
+        let scene = scene_along_x();
+        let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
+        let c = &mut Candidates::default();
+        let level = ray(DVec3::X);
+        assert!(!prepared.fill(&level, Some(0.5), false, false, 1, c));
+        assert!(prepared.fill(&level, Some(0.5), false, false, 2, c));
+        // The floor is chosen before the hierarchy is searched.
+        let down = ray(DVec3::new(1.0, -0.02, 0.0));
+        assert!(!prepared.fill(&down, Some(0.5), false, false, 0, c));
+        assert_eq!(objects(c), [3], "nothing chosen through the hierarchy");
+        assert!(!prepared.fill(&down, Some(0.5), false, false, 2, c));
+        assert!(prepared.fill(&down, Some(0.5), false, false, 3, c));
+    }
+
+    /// Rays that start inside two bounds enter both at 0: they go in object
+    /// order, whatever order the hierarchy visits them in.
+    #[test]
+    fn equal_entries_go_in_object_order() {
+        let scene = super::super::test_scene(
+            r#"{"kind": "sphere", "position": [0.5, 0, 0], "params": {"radius": 1}},
+               {"kind": "sphere", "position": [-0.5, 0, 0], "params": {"radius": 1}},
+               {"kind": "sphere", "position": [0, 0.5, 0], "params": {"radius": 1}}"#,
+        );
+        let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
+        let c = &mut Candidates::default();
+        for d in [DVec3::X, -DVec3::X, DVec3::Y, DVec3::Z] {
+            assert!(prepared.fill(&ray(d), Some(0.5), false, false, usize::MAX, c));
+            assert_eq!(objects(c), [0, 1, 2], "along {d}");
+        }
+    }
+}
