@@ -8,6 +8,12 @@
 //! without the feature is undefined behaviour; [`Isa`] values can only be
 //! made by [`Isa::detect`] and [`Isa::by_name`], which check the CPU first,
 //! and that is what makes the safe wrappers sound.
+//!
+//! Built with `--cfg sphere_one_isa` (`RUSTFLAGS`), every kernel runs with
+//! the portable lanes and the AVX ones are never generated: a test build
+//! 4-6x cheaper after a change in generic code, for mutation testing's
+//! first stage (docs/mutants.md). Never for a build that is timed or
+//! shipped.
 
 #![allow(unsafe_code)]
 
@@ -57,7 +63,7 @@ impl Isa {
 
     /// The widest instruction set this CPU has.
     pub fn detect() -> Isa {
-        #[cfg(target_arch = "x86_64")]
+        #[cfg(all(target_arch = "x86_64", not(sphere_one_isa)))]
         {
             if std::arch::is_x86_feature_detected!("avx512f")
                 && std::arch::is_x86_feature_detected!("avx512vl")
@@ -117,7 +123,7 @@ impl Isa {
 /// costs LLVM far more time to compile than the parts do.
 #[inline(always)]
 pub fn vectorized<L: Packet, R>(f: impl FnOnce() -> R) -> R {
-    #[cfg(target_arch = "x86_64")]
+    #[cfg(all(target_arch = "x86_64", not(sphere_one_isa)))]
     {
         // Any code can make a value of a tagged type: the CPU is checked
         // here too (the check is a cached load).
@@ -132,13 +138,13 @@ pub fn vectorized<L: Packet, R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(target_arch = "x86_64", not(sphere_one_isa)))]
 #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
 unsafe fn with_avx512<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(target_arch = "x86_64", not(sphere_one_isa)))]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn with_avx2<R>(f: impl FnOnce() -> R) -> R {
     f()
@@ -187,9 +193,9 @@ impl<K: BandKernel<Avx512F64> + BandKernel<Avx2F64> + BandKernel<PortableF64>> K
 pub fn band_f32<K: KernelsF32>(isa: Isa, kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
     match isa.0 {
         // SAFETY: an Isa of this kind exists only if the CPU has the features.
-        #[cfg(target_arch = "x86_64")]
+        #[cfg(all(target_arch = "x86_64", not(sphere_one_isa)))]
         Kind::Avx512 => unsafe { avx512_f32(kernel, y0, width, out) },
-        #[cfg(target_arch = "x86_64")]
+        #[cfg(all(target_arch = "x86_64", not(sphere_one_isa)))]
         Kind::Avx2 => unsafe { avx2_f32(kernel, y0, width, out) },
         _ => BandKernel::<PortableF32>::band(kernel, y0, width, out),
     }
@@ -200,33 +206,33 @@ pub fn band_f32<K: KernelsF32>(isa: Isa, kernel: &K, y0: u32, width: usize, out:
 pub fn band_f64<K: KernelsF64>(isa: Isa, kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
     match isa.0 {
         // SAFETY: as in band_f32.
-        #[cfg(target_arch = "x86_64")]
+        #[cfg(all(target_arch = "x86_64", not(sphere_one_isa)))]
         Kind::Avx512 => unsafe { avx512_f64(kernel, y0, width, out) },
-        #[cfg(target_arch = "x86_64")]
+        #[cfg(all(target_arch = "x86_64", not(sphere_one_isa)))]
         Kind::Avx2 => unsafe { avx2_f64(kernel, y0, width, out) },
         _ => BandKernel::<PortableF64>::band(kernel, y0, width, out),
     }
 }
 
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(target_arch = "x86_64", not(sphere_one_isa)))]
 #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
 unsafe fn avx512_f32<K: KernelsF32>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
     BandKernel::<Avx512F32>::band(kernel, y0, width, out)
 }
 
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(target_arch = "x86_64", not(sphere_one_isa)))]
 #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
 unsafe fn avx512_f64<K: KernelsF64>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
     BandKernel::<Avx512F64>::band(kernel, y0, width, out)
 }
 
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(target_arch = "x86_64", not(sphere_one_isa)))]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn avx2_f32<K: KernelsF32>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
     BandKernel::<Avx2F32>::band(kernel, y0, width, out)
 }
 
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(target_arch = "x86_64", not(sphere_one_isa)))]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn avx2_f64<K: KernelsF64>(kernel: &K, y0: u32, width: usize, out: &mut [Pixel]) -> Counters {
     BandKernel::<Avx2F64>::band(kernel, y0, width, out)
