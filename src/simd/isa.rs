@@ -19,7 +19,7 @@
 
 use super::lanes::{AVX2, AVX512, Lanes, PORTABLE};
 use crate::film::Pixel;
-use crate::real::{Packet, Target};
+use crate::real::Packet;
 use crate::stats::Counters;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -125,6 +125,7 @@ impl Isa {
 pub fn vectorized<L: Packet, R>(f: impl FnOnce() -> R) -> R {
     #[cfg(all(target_arch = "x86_64", not(sphere_one_isa)))]
     {
+        use crate::real::Target;
         // Any code can make a value of a tagged type: the CPU is checked
         // here too (the check is a cached load).
         match L::TARGET {

@@ -266,6 +266,9 @@ mod tests {
         let (enter, leave, _) = ends(floor.span(&up, 0.5)).unwrap();
         assert_eq!(enter, 0.0);
         assert!((leave - 0.3).abs() < 1e-12, "{leave}");
+        // At 45°, √2 times as long.
+        let (_, leave, _) = ends(floor.span(&ray([0.0, -0.8, 0.0], [1.0, 1.0, 0.0], 100.0), 0.5)).unwrap();
+        assert!((leave - 0.3 * 2f64.sqrt()).abs() < 1e-12, "{leave}");
         assert_eq!(
             ends(floor.span(&ray([0.0, -0.8, 0.0], [1.0, 0.0, 0.0], 1.0), 0.5)),
             Some((0.0, f64::INFINITY, 0.0))
