@@ -320,10 +320,10 @@ mod tests {
     /// at `last` when it falls.
     #[test]
     fn a_lines_least_value_is_at_the_end_it_falls_toward() {
-        let falling = Line { low: 1.0, slope: -1.0, since: 2.0 };
-        assert_eq!(falling.least(3.0, 5.0), -2.0);
-        let rising = Line { low: 1.0, slope: 0.5, since: 2.0 };
-        assert_eq!(rising.least(3.0, 5.0), 1.5);
+        let falling = Line { low: 1.0, slope: -1.0, since: 1.0 };
+        assert_eq!(falling.least(3.0, 5.0), -3.0);
+        let rising = Line { low: 1.0, slope: 0.5, since: 1.0 };
+        assert_eq!(rising.least(3.0, 5.0), 2.0);
     }
 
     /// A record keeps, per lane, the line through (t, bound) with its slope;
@@ -333,16 +333,16 @@ mod tests {
     fn a_record_keeps_each_lanes_line_and_one_below_them_all() {
         let mut r = Record::UNSEEN;
         let bound = L4::from_fn(|i| [4.0, 3.0, 10.0, -50.0][i]);
-        let slope = L4::from_fn(|i| [-1.0, 0.5, -2.0, -9.0][i]);
+        let slope = L4::from_fn(|i| [-1.0, 0.25, -2.0, -9.0][i]);
         let t = L4::from_fn(|i| [1.0, 2.0, 3.0, 0.0][i]);
         r.keep(bound, slope, t, L4::mask_from_fn(|i| i < 3));
-        assert_eq!(r.base[..4], [5.0, 2.0, 16.0, -50.0]);
-        assert_eq!(r.slope[..4], [-1.0, 0.5, -2.0, -9.0]);
-        // From t = 1: the lanes' lines there are 4, 2.5 and 14; the least
+        assert_eq!(r.base[..4], [5.0, 2.5, 16.0, -50.0]);
+        assert_eq!(r.slope[..4], [-1.0, 0.25, -2.0, -9.0]);
+        // From t = 1: the lanes' lines there are 4, 2.75 and 14; the least
         // slope is −2 (lane 3 is off).
-        assert_eq!((r.line.low, r.line.slope, r.line.since), (2.5, -2.0, 1.0));
+        assert_eq!((r.line.low, r.line.slope, r.line.since), (2.75, -2.0, 1.0));
         let at = r.at(L4::from_fn(|i| [2.0, 4.0, 5.0, 1.0][i]));
-        assert_eq!(at.0, [3.0, 4.0, 6.0, -59.0]);
+        assert_eq!(at.0, [3.0, 3.5, 6.0, -59.0]);
     }
 
     /// `start` marks the list's objects as this march's candidates (and
