@@ -464,6 +464,47 @@ mod tests {
         assert!(prepared.fill(&down, Some(0.5), false, false, 3, c));
     }
 
+    /// With more than [`PLANE_TREE_MIN`](super::super::PLANE_TREE_MIN) planes
+    /// (here 40 around the origin, 3 to 57 away) the candidate planes are
+    /// found through their tree, skipping groups whose bound is above the
+    /// margin: the same candidates as a test of each plane, and a
+    /// `planes_beyond` between the margin and the one-by-one figure (a
+    /// group's bound is below its planes').
+    #[test]
+    fn the_plane_tree_finds_the_planes_a_test_of_each_finds() {
+        let planes: Vec<String> = (0..40)
+            .map(|i| {
+                let (a, z) = (i as f64 * 2.399963, 1.0 - 2.0 * (i as f64 + 0.5) / 40.0);
+                let r = (1.0 - z * z).sqrt();
+                let n = [r * a.cos(), r * a.sin(), z];
+                let far = 3.0 + (i % 7) as f64 * 9.0;
+                format!(
+                    r#"{{"kind": "plane", "position": [0, 0, 0], "params": {{"normal": {n:?}, "displacement": {}}}}}"#,
+                    -far
+                )
+            })
+            .collect();
+        let scene = super::super::test_scene(&planes.join(","));
+        let tree = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
+        assert!(tree.planes.is_some(), "the planes are in a tree");
+        let mut each = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
+        each.planes = None;
+        let (c, e) = (&mut Candidates::default(), &mut Candidates::default());
+        let mut chosen = 0;
+        for (i, t_max) in (0..12).flat_map(|i| [(i, 2.0), (i, 10.0), (i, 40.0)]) {
+            let (a, z) = (i as f64 * 1.3, 0.9 - 0.15 * i as f64);
+            let d = DVec3::new((1.0 - z * z).sqrt() * a.cos(), (1.0 - z * z).sqrt() * a.sin(), z);
+            let rays = Rays { t_max, ..ray(d) };
+            assert!(tree.fill(&rays, Some(0.5), false, false, usize::MAX, c));
+            assert!(each.fill(&rays, Some(0.5), false, false, usize::MAX, e));
+            assert_eq!(objects(c), objects(e), "ray {i} to {t_max}");
+            let (by_tree, by_each) = (c.planes_beyond, e.planes_beyond);
+            assert!(0.5 <= by_tree && by_tree <= by_each, "ray {i} to {t_max}: {by_tree} and {by_each}");
+            chosen += c.list.len();
+        }
+        assert!(chosen > 10, "{chosen} candidates in all");
+    }
+
     /// Rays that start inside two bounds enter both at 0: they go in object
     /// order, whatever order the hierarchy visits them in.
     #[test]
