@@ -468,9 +468,13 @@ mod tests {
         let ray =
             |o: DVec3, d: DVec3| Rays { o: Vec3::<f64>::of(o), d: Vec3::of(d.normalize()), t_max: 1e6, active: true };
         let o = DVec3::new(0.0, 3.0, -10.0);
-        // Steep rays meet the ground first, grazing ones the wall.
-        for down in [0.5, 0.05, 0.005] {
-            let rays = ray(o, DVec3::new(1.0, -down, 0.0));
+        // Steep rays meet the ground first, grazing ones the wall; some at
+        // 45° to the wall, where its approach is not near 1, and two that
+        // meet the ground at t ≈ 43 and 47, before the wall (where sums or
+        // ratios in place of the products below would choose the wall).
+        for (down, side) in [(0.5, 0.0), (0.05, 0.0), (0.005, 0.0), (0.07, 0.0), (0.09, 1.0), (0.5, 1.0), (0.005, 1.0)]
+        {
+            let rays = ray(o, DVec3::new(1.0, -down, side));
             let (ground, wall) = (3.0 / -rays.d.y, 50.0 / rays.d.x);
             let meets = ground.min(wall);
             let end = bounded.walled(&rays);
