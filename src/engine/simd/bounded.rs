@@ -515,6 +515,116 @@ mod tests {
         assert_eq!(step(&relaxed).0, 1.0, "over-relaxed: the height above the plane");
     }
 
+    /// Within two bands of a plane (here 1.5 bands above the ground, on a
+    /// ray falling at 1 in 10) a bounded step is the plane's distance: a
+    /// hit, not the length along the ray to half a band above it.
+    #[test]
+    fn a_bounded_step_within_two_bands_of_a_plane_is_its_distance() {
+        let json = r#"{"camera": {"fov": 40, "position": [0, 3, -10], "rotation": [0, 0, 0]},
+            "pointlight": {"position": [0, 5, -5], "emission": [1, 1, 1]},
+            "objects": [{"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": 0}}]}"#;
+        let scene = Scene::from_json(json, "ground.json").unwrap();
+        let prepared = Prepared::new(&scene, &scene.settings, Culling::Bounded, true);
+        let bounded = Bounded::new(&prepared, &scene.settings);
+        let height = 1.5 * bounded.band;
+        let (o, d) = (DVec3::new(0.0, height, 0.0), DVec3::new(1.0, -0.1, 0.0).normalize());
+        let rays = Rays { o: Vec3::<f64>::of(o), d: Vec3::of(d), t_max: 100.0, active: true };
+        let c = &mut Candidates::default();
+        bounded.begin(&rays, 0.0, c);
+        let probe = Probe { p: rays.o, dir: rays.d, t: 0.0, active: true, leaving: -1.0 };
+        assert_eq!(bounded.nearest(&probe, c).0, height);
+    }
+
+    /// A bounded step evaluates every candidate entered before its reach
+    /// (t plus the nearest distance so far), in entry order. At t = 10 on a
+    /// ray along x, sphere 0 (entered first, at 6.1) is 0.9 away and sphere 1
+    /// (entered at 9.2, within the reach 10.9) 0.2: the step is 0.2, and
+    /// sphere 2, entered at 10.5 beyond the reach 10.2 that leaves, is not
+    /// evaluated.
+    #[test]
+    fn a_bounded_step_evaluates_the_candidates_entered_within_its_reach() {
+        let scene = super::super::test_scene(
+            r#"{"kind": "sphere", "position": [8.1, 0, 0], "params": {"radius": 1}},
+               {"kind": "sphere", "position": [11.2, 0, 0], "params": {"radius": 1}},
+               {"kind": "sphere", "position": [12.5, 0, 0], "params": {"radius": 1}}"#,
+        );
+        let prepared = Prepared::new(&scene, &scene.settings, Culling::Bounded, true);
+        let bounded = Bounded::new(&prepared, &scene.settings);
+        let rays = Rays { o: Vec3::<f64>::of(DVec3::ZERO), d: Vec3::of(DVec3::X), t_max: 100.0, active: true };
+        let c = &mut Candidates::default();
+        bounded.begin(&rays, 1.0, c);
+        assert_eq!(c.list.iter().map(|c| c.object).collect::<Vec<_>>(), [0, 1, 2]);
+        let t = 10.0;
+        let probe = Probe { p: rays.o + rays.d * t, dir: rays.d, t, active: true, leaving: -1.0 };
+        let (d, id, evaluated) = bounded.nearest(&probe, c);
+        assert_eq!((id, evaluated), (1.0, 2));
+        assert!((d - 0.2).abs() < 1e-12, "{d}");
+        // Over-relaxed (ω = 1.5), with sphere 0 now 0.95 away, the reach is
+        // t + ω · 0.95 = 11.425: sphere 1, 0.9 away and entered at about
+        // 10.97, is within it (and beyond t + 0.95 / ω).
+        let scene = super::super::test_scene(
+            r#"{"kind": "sphere", "position": [8.05, 0, 0], "params": {"radius": 1}},
+               {"kind": "sphere", "position": [11.166, 1.5, 0], "params": {"radius": 1}}"#,
+        );
+        let stepping = crate::stepping::Stepping { relaxation: 1.5, ..scene.settings.stepping };
+        let relaxed = Settings { stepping, ..scene.settings.clone() };
+        let prepared = Prepared::new(&scene, &relaxed, Culling::Bounded, true);
+        let bounded = Bounded::new(&prepared, &relaxed);
+        bounded.begin(&rays, 0.5, c);
+        let entry = c.list[1].span.enter.wide();
+        assert!(entry > t + 0.95 / 1.5 && entry < t + 0.95 * 1.5, "sphere 1 entered at {entry}");
+        let (d, id, _) = bounded.nearest(&probe, c);
+        assert_eq!(id, 1.0, "{d}");
+    }
+
+    /// In a scene of many planes (40, in a tree) each candidate plane keeps
+    /// its lanes' entries, and a step leaves out only the planes no lane's
+    /// step reaches the entry of. The first step of a ray from the origin
+    /// is the length along it to the plane it meets first (less the band's
+    /// share), as a test of each plane gives.
+    #[test]
+    fn with_many_planes_a_step_leaves_out_only_the_planes_it_cannot_reach() {
+        let planes: Vec<(DVec3, f64)> = (0..40)
+            .map(|i| {
+                let (a, z) = (i as f64 * 2.399963, 1.0 - 2.0 * (i as f64 + 0.5) / 40.0);
+                let r = (1.0 - z * z).sqrt();
+                (DVec3::new(r * a.cos(), r * a.sin(), z), 3.0 + (i % 7) as f64 * 9.0)
+            })
+            .collect();
+        let objects: Vec<String> = planes
+            .iter()
+            .map(|(n, far)| {
+                let n = [n.x, n.y, n.z];
+                format!(
+                    r#"{{"kind": "plane", "position": [0, 0, 0], "params": {{"normal": {n:?}, "displacement": {}}}}}"#,
+                    -far
+                )
+            })
+            .collect();
+        let scene = super::super::test_scene(&objects.join(","));
+        let prepared = Prepared::new(&scene, &scene.settings, Culling::Bounded, true);
+        assert!(prepared.planes.is_some(), "the planes are in a tree");
+        let bounded = Bounded::new(&prepared, &scene.settings);
+        for i in 0..8 {
+            let d = planes[i * 5].0 * -1.0 + DVec3::new(0.1, 0.2, 0.3) * (i as f64 - 4.0) * 0.1;
+            let rays = Rays { o: Vec3::<f64>::of(DVec3::ZERO), d: Vec3::of(d.normalize()), t_max: 100.0, active: true };
+            let c = &mut Candidates::default();
+            bounded.begin(&rays, 0.0, c);
+            assert!(!c.entries.is_empty(), "ray {i}: the candidate planes keep their entries");
+            // Heights above each plane, and lengths to half a band above it.
+            let meets = planes
+                .iter()
+                .filter_map(|(n, far)| {
+                    let approach = -rays.d.dot(Vec3::of(*n));
+                    (approach > 0.0).then(|| (far - bounded.band) / approach)
+                })
+                .fold(f64::INFINITY, f64::min);
+            let probe = Probe { p: rays.o, dir: rays.d, t: 0.0, active: true, leaving: -1.0 };
+            let step = bounded.nearest(&probe, c).0;
+            assert!((step - meets).abs() < 1e-9 * meets, "ray {i}: a step of {step}, the first plane at {meets}");
+        }
+    }
+
     /// A bounded step leaves out a candidate whose span every ray has left:
     /// it cannot be hit again. A soft shadow ray's steps sample the distance
     /// (the penumbra is the least k·d/t over them), so they evaluate it: a
