@@ -301,6 +301,76 @@ mod tests {
         }
     }
 
+    /// Marches packets of `L` through 80 random spheres and a ground plane
+    /// with exact culling, stepping by the distance it finds: at every step
+    /// each lane's distance and nearest object are those of every object,
+    /// to the bit. Returns the steps taken.
+    fn exact_marches_agree<L: Packet>(seed: u64) -> usize {
+        let mut rng = crate::rng::Rng::new(seed);
+        let mut objects: Vec<String> = (0..80)
+            .map(|_| {
+                let (x, y, z) = (rng.uniform(-10.0, 10.0), rng.uniform(-3.0, 6.0), rng.uniform(-10.0, 10.0));
+                let r = rng.uniform(0.2, 1.5);
+                format!(r#"{{"kind": "sphere", "position": [{x}, {y}, {z}], "params": {{"radius": {r}}}}}"#)
+            })
+            .collect();
+        objects.push(
+            r#"{"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": -4}}"#.into(),
+        );
+        let scene = super::super::test_scene(&objects.join(","));
+        let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
+        let exact = Exact { scene: &prepared };
+        let every = Unculled { scene: &prepared };
+        let mut steps = 0;
+        for _ in 0..6 {
+            // A packet from near the camera toward a small patch.
+            let aim = DVec3::new(rng.uniform(-8.0, 8.0), rng.uniform(-4.0, 4.0), rng.uniform(-8.0, 8.0));
+            let dirs: Vec<DVec3> = (0..L::LANES)
+                .map(|_| {
+                    (aim + DVec3::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), 0.0)
+                        - DVec3::new(0.0, 1.0, -30.0))
+                    .normalize()
+                })
+                .collect();
+            let o = Vec3::<L>::of(DVec3::new(0.0, 1.0, -30.0));
+            let d = Vec3::new(L::from_fn(|i| dirs[i].x), L::from_fn(|i| dirs[i].y), L::from_fn(|i| dirs[i].z));
+            let t_max = L::of(100.0);
+            let rays = Rays { o, d, t_max, active: L::mask_from_fn(|_| true) };
+            let c = &mut Candidates::default();
+            exact.begin(&rays, 0.0, c);
+            let (mut t, mut active) = (L::of(0.0), rays.active);
+            for _ in 0..300 {
+                if !active.any() {
+                    break;
+                }
+                let probe = Probe { p: o + d * t, dir: d, t, active, leaving: L::of(-1.0) };
+                let (dist, id, _) = exact.nearest(&probe, c);
+                let (best, nearest, _) = every.nearest(&probe, &mut Candidates::default());
+                for i in (0..L::LANES).filter(|&i| L::mask_lane(active, i)) {
+                    assert_eq!(
+                        (dist.lane(i).to_bits(), id.lane(i)),
+                        (best.lane(i).to_bits(), nearest.lane(i)),
+                        "seed {seed}, step {steps}, lane {i} at t = {}",
+                        t.lane(i)
+                    );
+                }
+                t = L::select(active, t + dist, t);
+                active = active & dist.ge(L::of(1e-3)) & t.le(t_max);
+                steps += 1;
+            }
+        }
+        steps
+    }
+
+    #[test]
+    fn exact_marches_through_many_spheres_get_the_distances_of_every_object() {
+        for seed in 0..4 {
+            let steps = exact_marches_agree::<crate::simd::Lanes<f64, 4>>(seed)
+                + exact_marches_agree::<crate::simd::Lanes<f32, 8>>(seed);
+            assert!(steps > 100, "seed {seed}: {steps} steps");
+        }
+    }
+
     /// A packet that passes within the margin of nothing (rays away from
     /// the only sphere) starts with no candidates and no lead: its first
     /// step finds the sphere through the hierarchy, and every step's
