@@ -371,6 +371,30 @@ mod tests {
         }
     }
 
+    /// A ball's lower bound is the distance to it less the slack, falling
+    /// or rising along the ray as the tangent of the distance to its centre
+    /// (v · dir / |v|), and by −1 from the centre itself; a plane's is its
+    /// height less the slack, at the slope of the ray against its normal.
+    #[test]
+    fn bound_lines_are_the_distance_to_the_bound_and_its_tangent() {
+        let scene = super::super::test_scene(
+            r#"{"kind": "sphere", "position": [1, 2, 3], "params": {"radius": 0.5}},
+               {"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": -4}}"#,
+        );
+        let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
+        let exact = Exact { scene: &prepared };
+        let slack = prepared.slack;
+        let at = |x, y, z| Vec3::<f64>::of(DVec3::new(x, y, z));
+        let (bound, slope) = exact.bound_line(0, at(4.0, 6.0, 3.0), at(1.0, 0.0, 0.0));
+        assert!((bound - (5.0 - 0.5 - slack)).abs() < 1e-12 && (slope - 0.6).abs() < 1e-12, "{bound}, {slope}");
+        let (bound, slope) = exact.bound_line(0, at(4.0, 6.0, 3.0), at(0.0, -1.0, 0.0));
+        assert!((bound - (5.0 - 0.5 - slack)).abs() < 1e-12 && (slope + 0.8).abs() < 1e-12, "{bound}, {slope}");
+        assert_eq!(exact.bound_line(0, at(1.0, 2.0, 3.0), at(0.0, 0.0, 1.0)), (-0.5 - slack, -1.0));
+        let d = DVec3::new(1.0, -1.0, 0.0).normalize();
+        let (bound, slope) = exact.bound_line(1, at(0.0, 2.0, 0.0), Vec3::of(d));
+        assert!((bound - (6.0 - slack)).abs() < 1e-12 && (slope - d.y).abs() < 1e-12, "{bound}, {slope}");
+    }
+
     /// A packet that passes within the margin of nothing (rays away from
     /// the only sphere) starts with no candidates and no lead: its first
     /// step finds the sphere through the hierarchy, and every step's
