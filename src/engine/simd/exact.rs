@@ -395,6 +395,33 @@ mod tests {
         assert!((bound - (6.0 - slack)).abs() < 1e-12 && (slope - d.y).abs() < 1e-12, "{bound}, {slope}");
     }
 
+    /// The search's tests of an object that is not a candidate, by hand: an
+    /// upper bound of its distance (a sphere's is its distance), and
+    /// whether it may be nearer than `best` (within best + radius + slack
+    /// of the centre; a plane within best + slack), on active lanes only.
+    #[test]
+    fn the_search_bounds_an_object_from_above_and_from_below() {
+        let scene = super::super::test_scene(
+            r#"{"kind": "sphere", "position": [1, 2, 3], "params": {"radius": 0.5}},
+               {"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": -4}}"#,
+        );
+        let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
+        let exact = Exact { scene: &prepared };
+        let slack = prepared.slack;
+        let p = Vec3::<f64>::of(DVec3::new(4.0, 6.0, 3.0));
+        assert!((exact.upper_distance(0, p) - 4.5).abs() < 1e-12, "{}", exact.upper_distance(0, p));
+        assert_eq!(exact.upper_distance(1, p), 10.0);
+        // The sphere's centre is 5 away: nearer than a best of 4.5 less half
+        // a slack, not 4.5 less two slacks.
+        assert!(exact.may_be_nearer(0, p, 4.5 - 0.5 * slack, true));
+        assert!(!exact.may_be_nearer(0, p, 4.5 - 2.0 * slack, true));
+        assert!(!exact.may_be_nearer(0, p, -1.0, true));
+        assert!(!exact.may_be_nearer(0, p, 10.0, false), "an inactive lane");
+        assert!(exact.may_be_nearer(1, p, 10.0 - 0.5 * slack, true));
+        assert!(!exact.may_be_nearer(1, p, 10.0 - 2.0 * slack, true));
+        assert!(!exact.may_be_nearer(1, p, 20.0, false), "an inactive lane");
+    }
+
     /// A packet that passes within the margin of nothing (rays away from
     /// the only sphere) starts with no candidates and no lead: its first
     /// step finds the sphere through the hierarchy, and every step's
