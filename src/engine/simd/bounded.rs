@@ -584,24 +584,7 @@ mod tests {
     /// share), as a test of each plane gives.
     #[test]
     fn with_many_planes_a_step_leaves_out_only_the_planes_it_cannot_reach() {
-        let planes: Vec<(DVec3, f64)> = (0..40)
-            .map(|i| {
-                let (a, z) = (i as f64 * 2.399963, 1.0 - 2.0 * (i as f64 + 0.5) / 40.0);
-                let r = (1.0 - z * z).sqrt();
-                (DVec3::new(r * a.cos(), r * a.sin(), z), 3.0 + (i % 7) as f64 * 9.0)
-            })
-            .collect();
-        let objects: Vec<String> = planes
-            .iter()
-            .map(|(n, far)| {
-                let n = [n.x, n.y, n.z];
-                format!(
-                    r#"{{"kind": "plane", "position": [0, 0, 0], "params": {{"normal": {n:?}, "displacement": {}}}}}"#,
-                    -far
-                )
-            })
-            .collect();
-        let scene = super::super::test_scene(&objects.join(","));
+        let (planes, scene) = super::super::planes_around(40);
         let prepared = Prepared::new(&scene, &scene.settings, Culling::Bounded, true);
         assert!(prepared.planes.is_some(), "the planes are in a tree");
         let bounded = Bounded::new(&prepared, &scene.settings);

@@ -472,19 +472,7 @@ mod tests {
     /// group's bound is below its planes').
     #[test]
     fn the_plane_tree_finds_the_planes_a_test_of_each_finds() {
-        let planes: Vec<String> = (0..40)
-            .map(|i| {
-                let (a, z) = (i as f64 * 2.399963, 1.0 - 2.0 * (i as f64 + 0.5) / 40.0);
-                let r = (1.0 - z * z).sqrt();
-                let n = [r * a.cos(), r * a.sin(), z];
-                let far = 3.0 + (i % 7) as f64 * 9.0;
-                format!(
-                    r#"{{"kind": "plane", "position": [0, 0, 0], "params": {{"normal": {n:?}, "displacement": {}}}}}"#,
-                    -far
-                )
-            })
-            .collect();
-        let scene = super::super::test_scene(&planes.join(","));
+        let (_, scene) = super::super::planes_around(40);
         let tree = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
         assert!(tree.planes.is_some(), "the planes are in a tree");
         let mut each = Prepared::new(&scene, &scene.settings, Culling::Exact, true);

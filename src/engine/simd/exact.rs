@@ -371,16 +371,21 @@ mod tests {
         }
     }
 
+    /// A sphere of radius 0.5 at (1, 2, 3) and the plane y = −4.
+    fn sphere_and_ground() -> crate::scene::Scene {
+        super::super::test_scene(
+            r#"{"kind": "sphere", "position": [1, 2, 3], "params": {"radius": 0.5}},
+               {"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": -4}}"#,
+        )
+    }
+
     /// A ball's lower bound is the distance to it less the slack, falling
     /// or rising along the ray as the tangent of the distance to its centre
     /// (v · dir / |v|), and by −1 from the centre itself; a plane's is its
     /// height less the slack, at the slope of the ray against its normal.
     #[test]
     fn bound_lines_are_the_distance_to_the_bound_and_its_tangent() {
-        let scene = super::super::test_scene(
-            r#"{"kind": "sphere", "position": [1, 2, 3], "params": {"radius": 0.5}},
-               {"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": -4}}"#,
-        );
+        let scene = sphere_and_ground();
         let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
         let exact = Exact { scene: &prepared };
         let slack = prepared.slack;
@@ -401,10 +406,7 @@ mod tests {
     /// of the centre; a plane within best + slack), on active lanes only.
     #[test]
     fn the_search_bounds_an_object_from_above_and_from_below() {
-        let scene = super::super::test_scene(
-            r#"{"kind": "sphere", "position": [1, 2, 3], "params": {"radius": 0.5}},
-               {"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": -4}}"#,
-        );
+        let scene = sphere_and_ground();
         let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
         let exact = Exact { scene: &prepared };
         let slack = prepared.slack;

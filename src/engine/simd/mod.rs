@@ -416,6 +416,31 @@ fn test_scene(objects: &str) -> Scene {
     Scene::from_json(&json, "test.json").unwrap()
 }
 
+/// `n` planes around the origin, their normals on a Fibonacci sphere, 3 to
+/// 57 from it, as (normal, distance), and the scene of them.
+#[cfg(test)]
+fn planes_around(n: usize) -> (Vec<(glam::DVec3, f64)>, Scene) {
+    let planes: Vec<(glam::DVec3, f64)> = (0..n)
+        .map(|i| {
+            let (a, z) = (i as f64 * 2.399963, 1.0 - 2.0 * (i as f64 + 0.5) / n as f64);
+            let r = (1.0 - z * z).sqrt();
+            (glam::DVec3::new(r * a.cos(), r * a.sin(), z), 3.0 + (i % 7) as f64 * 9.0)
+        })
+        .collect();
+    let objects: Vec<String> = planes
+        .iter()
+        .map(|(n, far)| {
+            let n = [n.x, n.y, n.z];
+            format!(
+                r#"{{"kind": "plane", "position": [0, 0, 0], "params": {{"normal": {n:?}, "displacement": {}}}}}"#,
+                -far
+            )
+        })
+        .collect();
+    let scene = test_scene(&objects.join(","));
+    (planes, scene)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
