@@ -424,6 +424,35 @@ mod tests {
         assert!(!exact.may_be_nearer(1, p, 20.0, false), "an inactive lane");
     }
 
+    /// What a search through the hierarchy leaves out is at least its reach
+    /// less the way gone since: the bound falls by one per unit of t. Two
+    /// small spheres off a ray along x, neither a candidate: `a` behind the
+    /// origin, 1 away, is promoted by the first step's search; `n`, 1.17
+    /// away, is not. Half a unit on, `a` is 1.5 away and `n` 0.68, which
+    /// only a new search finds (the bound 1 − 0.5 is below 1.5).
+    #[test]
+    fn a_search_is_repeated_once_the_way_gone_reaches_its_reach() {
+        let scene = super::super::test_scene(
+            r#"{"kind": "sphere", "position": [-1.05, 0, 0], "params": {"radius": 0.05}},
+               {"kind": "sphere", "position": [1.2, 0.2, 0], "params": {"radius": 0.05}}"#,
+        );
+        let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
+        assert!(prepared.exact_margin < 0.15, "the ray passes 0.2 from n's centre: {}", prepared.exact_margin);
+        let exact = Exact { scene: &prepared };
+        let every = Unculled { scene: &prepared };
+        let rays = Rays { o: Vec3::<f64>::of(DVec3::ZERO), d: Vec3::of(DVec3::X), t_max: 100.0, active: true };
+        let c = &mut Candidates::default();
+        exact.begin(&rays, 0.0, c);
+        assert!(c.list.is_empty(), "no candidates");
+        for (t, nearest) in [(0.0, 0.0), (0.5, 1.0)] {
+            let probe = Probe { p: rays.o + rays.d * t, dir: rays.d, t, active: true, leaving: -1.0 };
+            let (d, id, _) = exact.nearest(&probe, c);
+            let (best, every_id, _) = every.nearest(&probe, &mut Candidates::default());
+            assert_eq!((d.to_bits(), id), (best.to_bits(), every_id), "t = {t}");
+            assert_eq!(id, nearest, "t = {t}");
+        }
+    }
+
     /// A packet that passes within the margin of nothing (rays away from
     /// the only sphere) starts with no candidates and no lead: its first
     /// step finds the sphere through the hierarchy, and every step's
