@@ -453,6 +453,43 @@ mod tests {
         }
     }
 
+    /// A candidate whose lower bound is within one slack below the nearest
+    /// distance so far is evaluated: the slack covers the rounding of the
+    /// bounds, so a bound just below the nearest is not proof of being
+    /// farther. Along x, `a` (2 off the ray at x = 1) is the nearest at t = 0
+    /// and so is evaluated first at t = 1, 1.5 away; `b`, ahead on the ray,
+    /// is then 1.5 − slack / 2 away, exactly its line from t = 0.
+    #[test]
+    fn a_candidate_just_nearer_than_the_nearest_so_far_is_evaluated() {
+        let scene = super::super::test_scene;
+        // The slack depends on the objects only through their bounding radii
+        // and the scene's extent (here the camera's and the march's).
+        let first = scene(
+            r#"{"kind": "sphere", "position": [1, 2, 0], "params": {"radius": 0.5}},
+               {"kind": "sphere", "position": [3, 0, 0], "params": {"radius": 0.5}}"#,
+        );
+        let slack = Prepared::new(&first, &first.settings, Culling::Exact, true).slack;
+        let b = 3.0 - slack / 2.0;
+        let scene = scene(&format!(
+            r#"{{"kind": "sphere", "position": [1, 2, 0], "params": {{"radius": 0.5}}}},
+               {{"kind": "sphere", "position": [{b}, 0, 0], "params": {{"radius": 0.5}}}}"#
+        ));
+        let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
+        assert_eq!(prepared.slack, slack, "the same slack");
+        let exact = Exact { scene: &prepared };
+        let every = Unculled { scene: &prepared };
+        let rays = Rays { o: Vec3::<f64>::of(DVec3::ZERO), d: Vec3::of(DVec3::X), t_max: 100.0, active: true };
+        let c = &mut Candidates::default();
+        exact.begin(&rays, 0.0, c);
+        for (t, nearest) in [(0.0, 0.0), (1.0, 1.0)] {
+            let probe = Probe { p: rays.o + rays.d * t, dir: rays.d, t, active: true, leaving: -1.0 };
+            let (d, id, _) = exact.nearest(&probe, c);
+            let (best, every_id, _) = every.nearest(&probe, &mut Candidates::default());
+            assert_eq!((d.to_bits(), id), (best.to_bits(), every_id), "t = {t}");
+            assert_eq!(id, nearest, "t = {t}");
+        }
+    }
+
     /// A packet that passes within the margin of nothing (rays away from
     /// the only sphere) starts with no candidates and no lead: its first
     /// step finds the sphere through the hierarchy, and every step's
