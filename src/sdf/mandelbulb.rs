@@ -210,6 +210,42 @@ mod tests {
         assert_eq!(m.bound_radius(), 2f64.powf(1.0 / 6.5));
     }
 
+    /// The textbook estimator, written here on its own in plain f64: iterate
+    /// z ← zⁿ + p in spherical form while |z| ≤ bailout, with the running
+    /// derivative dr ← n·|z|ⁿ⁻¹·dr + 1, and return ½·ln r·r/dr.
+    fn textbook(m: &Mandelbulb, p: [f64; 3]) -> f64 {
+        let (mut z, mut dr) = (p, 1.0);
+        let mut r = (z[0] * z[0] + z[1] * z[1] + z[2] * z[2]).sqrt();
+        for _ in 0..m.iterations {
+            if r > m.bailout {
+                break;
+            }
+            let (theta, phi) = ((z[1] / r).clamp(-1.0, 1.0).acos() * m.power, z[2].atan2(z[0]) * m.power);
+            dr = m.power * r.powf(m.power - 1.0) * dr + 1.0;
+            let rn = r.powf(m.power);
+            z = [rn * theta.sin() * phi.cos() + p[0], rn * theta.cos() + p[1], rn * theta.sin() * phi.sin() + p[2]];
+            r = (z[0] * z[0] + z[1] * z[1] + z[2] * z[2]).sqrt();
+        }
+        0.5 * r.ln() * r / dr
+    }
+
+    /// Inside the bound's margin the distance is the textbook estimator's,
+    /// for a whole and a fractional power, at points that escape after a few
+    /// iterations and at points that never do.
+    #[test]
+    fn the_estimate_is_the_textbook_one() {
+        for power in [8.0, 7.5] {
+            let m = Mandelbulb { power, ..Mandelbulb::default() };
+            for p in [[0.3, 0.8, 0.2], [1.0, 0.1, -0.4], [0.05, 0.02, 0.01], [-0.6, -0.5, 0.7], [0.0, 1.1, 0.0]] {
+                let (ours, theirs) = (d(&m, p[0], p[1], p[2]), textbook(&m, p));
+                assert!(
+                    (ours - theirs).abs() <= 1e-9 * theirs.abs().max(1e-3),
+                    "power {power} at {p:?}: {ours}, {theirs}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn outside_inside_and_far() {
         let s = Mandelbulb::default();
