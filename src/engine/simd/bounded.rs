@@ -484,16 +484,21 @@ mod tests {
         assert_eq!(bounded.walled(&ray(DVec3::new(0.0, -1.0, 0.0), -DVec3::Y)), 1e6, "below the ground");
     }
 
+    /// The ground y = 0 alone, seen from 3 above it.
+    fn ground() -> Scene {
+        let json = r#"{"camera": {"fov": 40, "position": [0, 3, -10], "rotation": [0, 0, 0]},
+            "pointlight": {"position": [0, 5, -5], "emission": [1, 1, 1]},
+            "objects": [{"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": 0}}]}"#;
+        Scene::from_json(json, "ground.json").unwrap()
+    }
+
     /// A bounded step toward a plane is the ray's length to it (less half
     /// an epsilon of height); not with soft shadows (whose steps are not
     /// bounded) nor with over-relaxation (whose check needs distances):
     /// there it is the plane's distance.
     #[test]
     fn bounded_steps_toward_a_plane_are_lengths_along_the_ray() {
-        let json = r#"{"camera": {"fov": 40, "position": [0, 3, -10], "rotation": [0, 0, 0]},
-            "pointlight": {"position": [0, 5, -5], "emission": [1, 1, 1]},
-            "objects": [{"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": 0}}]}"#;
-        let scene = Scene::from_json(json, "ground.json").unwrap();
+        let scene = ground();
         let d = DVec3::new(1.0, -0.1, 0.0).normalize();
         let o = DVec3::new(0.0, 1.0, 0.0);
         let step = |settings: &Settings| {
@@ -520,10 +525,7 @@ mod tests {
     /// hit, not the length along the ray to half a band above it.
     #[test]
     fn a_bounded_step_within_two_bands_of_a_plane_is_its_distance() {
-        let json = r#"{"camera": {"fov": 40, "position": [0, 3, -10], "rotation": [0, 0, 0]},
-            "pointlight": {"position": [0, 5, -5], "emission": [1, 1, 1]},
-            "objects": [{"kind": "plane", "position": [0, 0, 0], "params": {"normal": [0, 1, 0], "displacement": 0}}]}"#;
-        let scene = Scene::from_json(json, "ground.json").unwrap();
+        let scene = ground();
         let prepared = Prepared::new(&scene, &scene.settings, Culling::Bounded, true);
         let bounded = Bounded::new(&prepared, &scene.settings);
         let height = 1.5 * bounded.band;

@@ -424,6 +424,21 @@ mod tests {
         assert!(!exact.may_be_nearer(1, p, 20.0, false), "an inactive lane");
     }
 
+    /// One ray from the origin along `d`, as a packet of one lane.
+    fn from_origin(d: DVec3) -> Rays<f64> {
+        Rays { o: Vec3::of(DVec3::ZERO), d: Vec3::of(d), t_max: 100.0, active: true }
+    }
+
+    /// Exact culling's step at `t` along `rays`, which must be every
+    /// object's to the bit: returns its distance and object.
+    fn step_agrees(prepared: &Prepared, rays: &Rays<f64>, t: f64, c: &mut Candidates) -> (f64, f64) {
+        let probe = Probe { p: rays.o + rays.d * t, dir: rays.d, t, active: true, leaving: -1.0 };
+        let (d, id, _) = Exact { scene: prepared }.nearest(&probe, c);
+        let (best, nearest, _) = Unculled { scene: prepared }.nearest(&probe, &mut Candidates::default());
+        assert_eq!((d.to_bits(), id), (best.to_bits(), nearest), "t = {t}");
+        (d, id)
+    }
+
     /// What a search through the hierarchy leaves out is at least its reach
     /// less the way gone since: the bound falls by one per unit of t. Two
     /// small spheres off a ray along x, neither a candidate: `a` behind the
@@ -438,18 +453,12 @@ mod tests {
         );
         let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
         assert!(prepared.exact_margin < 0.15, "the ray passes 0.2 from n's centre: {}", prepared.exact_margin);
-        let exact = Exact { scene: &prepared };
-        let every = Unculled { scene: &prepared };
-        let rays = Rays { o: Vec3::<f64>::of(DVec3::ZERO), d: Vec3::of(DVec3::X), t_max: 100.0, active: true };
+        let rays = from_origin(DVec3::X);
         let c = &mut Candidates::default();
-        exact.begin(&rays, 0.0, c);
+        Exact { scene: &prepared }.begin(&rays, 0.0, c);
         assert!(c.list.is_empty(), "no candidates");
         for (t, nearest) in [(0.0, 0.0), (0.5, 1.0)] {
-            let probe = Probe { p: rays.o + rays.d * t, dir: rays.d, t, active: true, leaving: -1.0 };
-            let (d, id, _) = exact.nearest(&probe, c);
-            let (best, every_id, _) = every.nearest(&probe, &mut Candidates::default());
-            assert_eq!((d.to_bits(), id), (best.to_bits(), every_id), "t = {t}");
-            assert_eq!(id, nearest, "t = {t}");
+            assert_eq!(step_agrees(&prepared, &rays, t, c).1, nearest, "t = {t}");
         }
     }
 
@@ -476,17 +485,11 @@ mod tests {
         ));
         let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
         assert_eq!(prepared.slack, slack, "the same slack");
-        let exact = Exact { scene: &prepared };
-        let every = Unculled { scene: &prepared };
-        let rays = Rays { o: Vec3::<f64>::of(DVec3::ZERO), d: Vec3::of(DVec3::X), t_max: 100.0, active: true };
+        let rays = from_origin(DVec3::X);
         let c = &mut Candidates::default();
-        exact.begin(&rays, 0.0, c);
+        Exact { scene: &prepared }.begin(&rays, 0.0, c);
         for (t, nearest) in [(0.0, 0.0), (1.0, 1.0)] {
-            let probe = Probe { p: rays.o + rays.d * t, dir: rays.d, t, active: true, leaving: -1.0 };
-            let (d, id, _) = exact.nearest(&probe, c);
-            let (best, every_id, _) = every.nearest(&probe, &mut Candidates::default());
-            assert_eq!((d.to_bits(), id), (best.to_bits(), every_id), "t = {t}");
-            assert_eq!(id, nearest, "t = {t}");
+            assert_eq!(step_agrees(&prepared, &rays, t, c).1, nearest, "t = {t}");
         }
     }
 
@@ -498,17 +501,12 @@ mod tests {
     fn a_packet_with_no_candidates_finds_the_scene_through_the_hierarchy() {
         let scene = super::super::test_scene(r#"{"kind": "sphere", "position": [5, 0, 0], "params": {"radius": 0.5}}"#);
         let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
-        let exact = Exact { scene: &prepared };
-        let every = Unculled { scene: &prepared };
-        let rays = Rays { o: Vec3::<f64>::of(DVec3::ZERO), d: Vec3::of(-DVec3::X), t_max: 100.0, active: true };
+        let rays = from_origin(-DVec3::X);
         let c = &mut Candidates::default();
-        exact.begin(&rays, 0.0, c);
+        Exact { scene: &prepared }.begin(&rays, 0.0, c);
         assert!(c.list.is_empty(), "no candidates");
         for t in [0.0, 1.0, 2.0] {
-            let probe = Probe { p: rays.o + rays.d * t, dir: rays.d, t, active: true, leaving: -1.0 };
-            let (d, id, _) = exact.nearest(&probe, c);
-            let (best, nearest, _) = every.nearest(&probe, &mut Candidates::default());
-            assert_eq!((d.to_bits(), id), (best.to_bits(), nearest), "t = {t}");
+            step_agrees(&prepared, &rays, t, c);
         }
     }
 
@@ -549,20 +547,15 @@ mod tests {
         let scene = scene(&objects);
         let prepared = Prepared::new(&scene, &settings, Culling::Exact, true);
         assert_eq!((prepared.exact_margin, prepared.slack), (margin, slack), "the same margin and slack");
-        let exact = Exact { scene: &prepared };
-        let every = Unculled { scene: &prepared };
-        let rays = Rays { o: Vec3::<f64>::of(DVec3::ZERO), d: Vec3::of(DVec3::X), t_max: 100.0, active: true };
+        let rays = from_origin(DVec3::X);
         let c = &mut Candidates::default();
-        exact.begin(&rays, 0.0, c);
+        Exact { scene: &prepared }.begin(&rays, 0.0, c);
         let order: Vec<u32> = c.list.iter().map(|cand| cand.object).collect();
         assert_eq!(order, [0, 1], "both spheres are candidates, a first");
         assert!(c.list.iter().all(|cand| cand.span.leave.wide() < t), "the probe is past both spans");
-        let p = rays.o + rays.d * t;
-        let at = Probe { p, dir: rays.d, t, active: true, leaving: -1.0 };
-        let (d, id, _) = exact.nearest(&at, c);
-        let (best, nearest, _) = every.nearest(&at, &mut Candidates::default());
+        // The step is every object's, to the bit:
+        let (best, nearest) = step_agrees(&prepared, &rays, t, c);
         assert_eq!(nearest, 1.0, "b is the nearer");
         assert!((best - margin - slack / 2.0).abs() < 1e-9 * margin, "b is margin + slack / 2 away: {best}");
-        assert_eq!((d.to_bits(), id), (best.to_bits(), nearest));
     }
 }
