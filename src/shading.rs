@@ -94,6 +94,20 @@ pub fn phong<R: Real>(
 mod tests {
     use super::*;
 
+    /// Each falloff's name reads back as that falloff, the names are
+    /// [`Falloff::NAMES`] in order, and any other name is none of them.
+    #[test]
+    fn falloff_names_read_back() {
+        let all = [Falloff::None, Falloff::Linear, Falloff::Quadratic];
+        for (f, name) in all.into_iter().zip(Falloff::NAMES) {
+            assert_eq!(f.name(), name);
+            assert_eq!(Falloff::from_name(name), Some(f), "{name}");
+        }
+        for other in ["", "Linear", "cubic", "quadratic "] {
+            assert_eq!(Falloff::from_name(other), None, "{other:?}");
+        }
+    }
+
     #[test]
     fn phong_terms() {
         let n = Vec3::new(0.0, 1.0, 0.0);

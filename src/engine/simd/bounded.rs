@@ -427,6 +427,36 @@ mod tests {
         }
     }
 
+    /// Soft shadow packets begin their march through the strategy, as the
+    /// integrator sees it ([`Culled`](super::super::Culled) as its scene
+    /// distance): exact culling chooses their candidates as for any march,
+    /// in place of what an earlier packet left; bounded culling hands a
+    /// packet near many objects to exact culling.
+    #[test]
+    fn soft_shadow_packets_begin_through_the_strategy() {
+        use crate::integrator::SceneDistance;
+        let scene = row(PENUMBRA_CANDIDATES + 8);
+        let settings = Settings { shadows: Shadows::Soft { k: 8.0 }, ..scene.settings.clone() };
+        let (along, up) = (from_the_row(DVec3::X), from_the_row(DVec3::Y));
+        let objects = |c: &Candidates| c.list.iter().map(|cand| cand.object).collect::<Vec<u32>>();
+        let prepared = Prepared::new(&scene, &settings, Culling::Exact, true);
+        let exact = super::super::Culled(Exact { scene: &prepared });
+        let fresh = &mut Candidates::default();
+        exact.0.begin(&along, 0.5, fresh);
+        assert!(objects(fresh).len() > PENUMBRA_CANDIDATES, "along the row: {:?}", objects(fresh));
+        let c = &mut Candidates::default();
+        exact.0.begin(&up, 0.5, c);
+        assert_ne!(objects(c), objects(fresh), "away from the row");
+        assert!(SceneDistance::<f64>::begin_penumbra(&exact, &along, 0.5, c).is_none(), "exact stays exact");
+        assert_eq!(objects(c), objects(fresh), "begun along the row");
+
+        let prepared = Prepared::new(&scene, &settings, Culling::Bounded, true);
+        let bounded = super::super::Culled(Bounded::new(&prepared, &settings));
+        let c = &mut Candidates::default();
+        assert!(SceneDistance::<f64>::begin_penumbra(&bounded, &along, 0.5, c).is_some(), "handed to exact");
+        assert_eq!(objects(c), objects(fresh), "exact culling's candidates");
+    }
+
     /// A packet's segments end at the first wall they head toward (a plane
     /// around the camera, [`crate::planes::walls`]): an object beyond it is
     /// not a candidate, one before it is, and so is the wall.
