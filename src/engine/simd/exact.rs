@@ -558,4 +558,29 @@ mod tests {
         assert_eq!(nearest, 1.0, "b is the nearer");
         assert!((best - margin - slack / 2.0).abs() < 1e-9 * margin, "b is margin + slack / 2 away: {best}");
     }
+
+    /// A span is closed: a packet whose rays are all at its entry is inside
+    /// it. Rays that start within the margin of two spheres enter both spans
+    /// at t = 0, where the first step is (first = last = 0). `a`, 0.8 away,
+    /// is evaluated first (equal entries go in object order) and `b`, 0.6
+    /// away, then: the distance so far is below `exact_reach`, so only the
+    /// span keeps `b` from being skipped, and the step is `b`'s.
+    #[test]
+    fn a_candidate_is_evaluated_at_its_spans_entry() {
+        let scene = super::super::test_scene(
+            r#"{"kind": "sphere", "position": [0, 1.3, 0], "params": {"radius": 0.5}},
+               {"kind": "sphere", "position": [0, -1.1, 0], "params": {"radius": 0.5}}"#,
+        );
+        let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
+        assert!(prepared.exact_margin - prepared.slack > 0.8, "both within the margin: {}", prepared.exact_margin);
+        let rays = from_origin(DVec3::X);
+        let c = &mut Candidates::default();
+        Exact { scene: &prepared }.begin(&rays, 0.0, c);
+        let order: Vec<u32> = c.list.iter().map(|cand| cand.object).collect();
+        assert_eq!(order, [0, 1], "both spheres are candidates, a first");
+        assert!(c.list.iter().all(|cand| cand.span.enter.wide() == 0.0), "both spans begin at the origin");
+        let (best, nearest) = step_agrees(&prepared, &rays, 0.0, c);
+        assert_eq!(nearest, 1.0, "b is the nearer");
+        assert!((best - 0.6).abs() < 1e-12, "b is 0.6 away: {best}");
+    }
 }
