@@ -19,6 +19,7 @@ folder: its wall time, CPU time and peak memory are measured the same way, and A
 """
 
 import argparse
+import functools
 import json
 import os
 import random
@@ -44,10 +45,19 @@ def spawn(command: list[str], cwd: str | None = None, what: str = "") -> dict:
     return {"wall": wall, "cpu": usage.ru_utime + usage.ru_stime, "peak_mb": usage.ru_maxrss / 1024}
 
 
+@functools.cache
+def writes_stats_json(binary: str) -> bool:
+    """Whether `binary render` takes --stats-json: a build of an older commit may not, and is then timed without its
+    phases."""
+    help_text = subprocess.run([binary, "render", "--help"], capture_output=True, text=True, check=False).stdout
+    return "--stats-json" in help_text
+
+
 def run_once(binary: str, args: list[str], out_dir: Path) -> dict:
     stats = out_dir / "stats.json"
     stats.unlink(missing_ok=True)
-    row = spawn([binary, "render", *args, "--stats-json", str(stats)])
+    extra = ["--stats-json", str(stats)] if writes_stats_json(binary) else []
+    row = spawn([binary, "render", *args, *extra])
     wall = row["wall"]
     if stats.exists():
         phases = json.loads(stats.read_text())

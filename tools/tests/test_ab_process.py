@@ -47,6 +47,29 @@ def test_several_binaries_each_against_the_first(sphere_bin, tmp_path: Path):
     assert len(lines) == 5, r.stdout
 
 
+def test_a_binary_without_stats_json_is_timed_without_its_phases(sphere_bin, tmp_path: Path):
+    # A stand-in for the build of an older commit: `render --help` does not list --stats-json, and the option would
+    # be refused; the render is timed all the same, without the phases.
+    old = tmp_path / "old-sphere"
+    old.write_text(
+        "#!/bin/sh\n"
+        'for a in "$@"; do\n'
+        '  [ "$a" = --help ] && { echo "render options: --size --threads -o"; exit 0; }\n'
+        '  [ "$a" = --stats-json ] && { echo "unexpected argument --stats-json" >&2; exit 2; }\n'
+        "done\n"
+        f'exec "{sphere_bin}" "$@"\n'
+    )
+    old.chmod(0o755)
+    out = tmp_path / "o.ppm"
+    scene = REPO / "scenes" / "sphere.json"
+    r = run("--rounds", "2", str(old), str(sphere_bin), "--", str(scene), "--size", "32x16", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("A ") and "peak " in lines[0] and "load " not in lines[0], r.stdout
+    assert "load " in lines[1] and "outside the bands " in lines[1], r.stdout
+    assert "A/B process time: median " in lines[2], r.stdout
+
+
 def test_a_failing_render_is_reported(sphere_bin, tmp_path: Path):
     r = run(str(sphere_bin), "--", str(tmp_path / "missing.json"), "-o", str(tmp_path / "o.ppm"))
     assert r.returncode != 0
