@@ -275,10 +275,7 @@ mod tests {
     /// distance and nearest object are those of every object, to the bit.
     #[test]
     fn a_march_sent_back_gets_the_distances_of_every_object() {
-        let scene = super::super::test_scene(
-            r#"{"kind": "sphere", "position": [5, 1, 0], "params": {"radius": 0.5}},
-               {"kind": "sphere", "position": [30, 1, 0], "params": {"radius": 0.5}}"#,
-        );
+        let scene = two_spheres([5.0, 1.0, 0.0], [30.0, 1.0, 0.0], 0.5);
         let settings = scene.settings.clone();
         let prepared = Prepared::new(&scene, &settings, Culling::Exact, true);
         // Through the integrator's interface, as a march calls it.
@@ -425,6 +422,12 @@ mod tests {
     }
 
     /// One ray from the origin along `d`, as a packet of one lane.
+    /// The scene of two spheres of radius `r`, centred at `a` and `b`.
+    fn two_spheres(a: [f64; 3], b: [f64; 3], r: f64) -> crate::scene::Scene {
+        let sphere = |c: [f64; 3]| format!(r#"{{"kind": "sphere", "position": {c:?}, "params": {{"radius": {r}}}}}"#);
+        super::super::test_scene(&format!("{}, {}", sphere(a), sphere(b)))
+    }
+
     fn from_origin(d: DVec3) -> Rays<f64> {
         Rays { o: Vec3::of(DVec3::ZERO), d: Vec3::of(d), t_max: 100.0, active: true }
     }
@@ -447,10 +450,7 @@ mod tests {
     /// only a new search finds (the bound 1 − 0.5 is below 1.5).
     #[test]
     fn a_search_is_repeated_once_the_way_gone_reaches_its_reach() {
-        let scene = super::super::test_scene(
-            r#"{"kind": "sphere", "position": [-1.05, 0, 0], "params": {"radius": 0.05}},
-               {"kind": "sphere", "position": [1.2, 0.2, 0], "params": {"radius": 0.05}}"#,
-        );
+        let scene = two_spheres([-1.05, 0.0, 0.0], [1.2, 0.2, 0.0], 0.05);
         let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
         assert!(prepared.exact_margin < 0.15, "the ray passes 0.2 from n's centre: {}", prepared.exact_margin);
         let rays = from_origin(DVec3::X);
@@ -470,19 +470,11 @@ mod tests {
     /// is then 1.5 − slack / 2 away, exactly its line from t = 0.
     #[test]
     fn a_candidate_just_nearer_than_the_nearest_so_far_is_evaluated() {
-        let scene = super::super::test_scene;
         // The slack depends on the objects only through their bounding radii
         // and the scene's extent (here the camera's and the march's).
-        let first = scene(
-            r#"{"kind": "sphere", "position": [1, 2, 0], "params": {"radius": 0.5}},
-               {"kind": "sphere", "position": [3, 0, 0], "params": {"radius": 0.5}}"#,
-        );
+        let first = two_spheres([1.0, 2.0, 0.0], [3.0, 0.0, 0.0], 0.5);
         let slack = Prepared::new(&first, &first.settings, Culling::Exact, true).slack;
-        let b = 3.0 - slack / 2.0;
-        let scene = scene(&format!(
-            r#"{{"kind": "sphere", "position": [1, 2, 0], "params": {{"radius": 0.5}}}},
-               {{"kind": "sphere", "position": [{b}, 0, 0], "params": {{"radius": 0.5}}}}"#
-        ));
+        let scene = two_spheres([1.0, 2.0, 0.0], [3.0 - slack / 2.0, 0.0, 0.0], 0.5);
         let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
         assert_eq!(prepared.slack, slack, "the same slack");
         let rays = from_origin(DVec3::X);
@@ -519,14 +511,10 @@ mod tests {
     /// every object.
     #[test]
     fn a_candidate_passed_by_is_evaluated_when_the_distance_so_far_is_near_the_margin() {
-        let scene = super::super::test_scene;
         // The margin and slack depend on the objects only through their
         // bounding radii and the scene's extent (here the camera's and the
         // march's): a first scene of two spheres of radius 0.5 gives them.
-        let first = scene(
-            r#"{"kind": "sphere", "position": [0, 0, 5], "params": {"radius": 0.5}},
-               {"kind": "sphere", "position": [0, 0, 6], "params": {"radius": 0.5}}"#,
-        );
+        let first = two_spheres([0.0, 0.0, 5.0], [0.0, 0.0, 6.0], 0.5);
         let settings = first.settings.clone();
         let prepared = Prepared::new(&first, &settings, Culling::Exact, true);
         let (margin, slack) = (prepared.exact_margin, prepared.slack);
@@ -539,12 +527,7 @@ mod tests {
         // `a` on the other side of the ray, met earlier (first in the list),
         // margin + 3/4 slack from the probe.
         let a = t - past(0.75 * slack);
-        let objects = format!(
-            r#"{{"kind": "sphere", "position": [{a}, {}, 0], "params": {{"radius": {r}}}}},
-               {{"kind": "sphere", "position": [10, {h}, 0], "params": {{"radius": {r}}}}}"#,
-            -h
-        );
-        let scene = scene(&objects);
+        let scene = two_spheres([a, -h, 0.0], [10.0, h, 0.0], r);
         let prepared = Prepared::new(&scene, &settings, Culling::Exact, true);
         assert_eq!((prepared.exact_margin, prepared.slack), (margin, slack), "the same margin and slack");
         let rays = from_origin(DVec3::X);
@@ -567,10 +550,7 @@ mod tests {
     /// span keeps `b` from being skipped, and the step is `b`'s.
     #[test]
     fn a_candidate_is_evaluated_at_its_spans_entry() {
-        let scene = super::super::test_scene(
-            r#"{"kind": "sphere", "position": [0, 1.3, 0], "params": {"radius": 0.5}},
-               {"kind": "sphere", "position": [0, -1.1, 0], "params": {"radius": 0.5}}"#,
-        );
+        let scene = two_spheres([0.0, 1.3, 0.0], [0.0, -1.1, 0.0], 0.5);
         let prepared = Prepared::new(&scene, &scene.settings, Culling::Exact, true);
         assert!(prepared.exact_margin - prepared.slack > 0.8, "both within the margin: {}", prepared.exact_margin);
         let rays = from_origin(DVec3::X);
