@@ -421,13 +421,13 @@ mod tests {
         assert!(!exact.may_be_nearer(1, p, 20.0, false), "an inactive lane");
     }
 
-    /// One ray from the origin along `d`, as a packet of one lane.
     /// The scene of two spheres of radius `r`, centred at `a` and `b`.
     fn two_spheres(a: [f64; 3], b: [f64; 3], r: f64) -> crate::scene::Scene {
         let sphere = |c: [f64; 3]| format!(r#"{{"kind": "sphere", "position": {c:?}, "params": {{"radius": {r}}}}}"#);
         super::super::test_scene(&format!("{}, {}", sphere(a), sphere(b)))
     }
 
+    /// One ray from the origin along `d`, as a packet of one lane.
     fn from_origin(d: DVec3) -> Rays<f64> {
         Rays { o: Vec3::of(DVec3::ZERO), d: Vec3::of(d), t_max: 100.0, active: true }
     }
